@@ -1,0 +1,1 @@
+"""app — Romeo and the application: model, robot backends, control thread, demos, UI, CLI."""

@@ -1,0 +1,1 @@
+"""Benchmarks, one module per `romeo-maze bench NAME`; each has `run(quick: bool) -> dict`."""

@@ -1,0 +1,1 @@
+"""Romeo: its description (URDF with eye joints), kinematic model and robot backends."""
