@@ -1,0 +1,239 @@
+"""The robot interface: one API for the PyBullet simulation and the NAOqi bridge.
+
+A backend gives the controller what a real robot gives, and nothing more:
+
+- the latest image of a named camera, with its timestamp (`image`);
+- joint positions and measured velocities (`joint_state`, `joint_positions`, `joint_velocities`);
+- joint velocity commands for a set of named joints, applied **all at once** and saturated at
+  each joint's velocity limit (`set_joint_velocities`); `stop()` sets every velocity to zero;
+- the hands (`set_hand(side, closed)`);
+- what the controller *believes*: the cameras' nominal intrinsics (`intrinsics`), the nominal
+  model (`model`), the nominal pose of each hand target on its wrist (`hand_target_pose`);
+- the robot's clock (`time`) and the pace of the loop (`step_frame`: advance to the next camera
+  frame — the simulation runs its physics up to it, the real robot waits for it).
+
+Nothing here exposes simulator ground truth; the simulation gives that to tests and evaluation
+through its own accessor (`app.robot.sim.SimTruth`).
+
+A control loop::
+
+    with SimRobot(SimConfig(seed=0)).start() as robot:     # any Robot backend
+        for _ in range(100):
+            frame = robot.image("left_eye")                   # Frame(image, stamp, camera, index)
+            q = robot.joint_positions(LEFT_ARM)
+            q_dot = ...                                       # visual servoing
+            robot.set_joint_velocities(LEFT_ARM, q_dot)
+            robot.step_frame()
+    # leaving the block stops the robot (zero velocities)
+
+Bad commands (unknown joint or camera names, wrong array lengths, non-finite values) raise
+`app.errors.RobotError` **after** stopping the robot.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Literal, NamedTuple
+
+import numpy as np
+
+from app.errors import RobotError
+
+if TYPE_CHECKING:
+    from app.robot.model import RomeoModel
+    from servo.camera import CameraIntrinsics
+
+Side = Literal["left", "right"]
+"""A hand, an arm or a hand target: Romeo's left or right."""
+
+SIDES: tuple[Side, ...] = ("left", "right")
+
+
+class Frame(NamedTuple):
+    """One camera image, as the camera gave it."""
+
+    image: np.ndarray
+    """BGR, uint8, shape (H, W, 3) (320×240 eye cameras: (240, 320, 3)). Read-only."""
+    stamp: float
+    """Time the image was taken, on the robot's clock (s)."""
+    camera: str
+    """Name of the camera (e.g. "left_eye")."""
+    index: int
+    """Frame counter of this camera since start (0, 1, 2, …)."""
+
+
+class JointState(NamedTuple):
+    """Measured joint positions and velocities of named joints at one instant."""
+
+    names: tuple[str, ...]
+    """Joint names, in the order of q and q_dot."""
+    q: np.ndarray
+    """Positions (rad), shape (n,). Read-only."""
+    q_dot: np.ndarray
+    """Measured velocities (rad/s), shape (n,). Read-only."""
+    stamp: float
+    """Time of the measurement, on the robot's clock (s)."""
+
+
+class Robot(abc.ABC):
+    """What a controller may ask of a robot (abstract; see the module docstring).
+
+    Joint names are those of Romeo's URDF (`app.robot.romeo`: LEFT_ARM, RIGHT_ARM, GAZE);
+    cameras are named in `cameras`.
+    """
+
+    # ---- description -------------------------------------------------------------------------
+    @property
+    @abc.abstractmethod
+    def joints(self) -> tuple[str, ...]:
+        """Names of the joints this backend accepts velocity commands for."""
+
+    @property
+    @abc.abstractmethod
+    def cameras(self) -> tuple[str, ...]:
+        """Names of the cameras `image` and `intrinsics` accept (e.g. ("left_eye", "right_eye"))."""
+
+    @abc.abstractmethod
+    def velocity_limits(self, names: Sequence[str]) -> np.ndarray:
+        """Velocity limits v_max (rad/s), shape (n,), of the named joints (the URDF's)."""
+
+    @abc.abstractmethod
+    def position_limits(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper position limits (rad), each shape (n,), of the named joints."""
+
+    # ---- what the controller believes -----------------------------------------------------------
+    @abc.abstractmethod
+    def intrinsics(self, camera: str) -> CameraIntrinsics:
+        """The camera's nominal (believed) intrinsics: what its calibration says, not the truth."""
+
+    @abc.abstractmethod
+    def model(self) -> RomeoModel:
+        """The robot's nominal (believed) kinematic model."""
+
+    @abc.abstractmethod
+    def hand_target_pose(self, side: Side) -> np.ndarray:
+        """wMh (4×4): believed pose of the hand target h in the wrist frame w (WristPitch link)."""
+
+    # ---- sensing -----------------------------------------------------------------------------
+    @abc.abstractmethod
+    def image(self, camera: str) -> Frame:
+        """The latest image of the named camera, with its stamp (robot clock)."""
+
+    @abc.abstractmethod
+    def joint_state(self, names: Sequence[str]) -> JointState:
+        """Measured positions and velocities of the named joints, stamped."""
+
+    def joint_positions(self, names: Sequence[str]) -> np.ndarray:
+        """Measured positions q (rad), shape (n,), of the named joints."""
+        return self.joint_state(names).q
+
+    def joint_velocities(self, names: Sequence[str]) -> np.ndarray:
+        """Measured velocities q̇ (rad/s), shape (n,), of the named joints."""
+        return self.joint_state(names).q_dot
+
+    # ---- acting ------------------------------------------------------------------------------
+    @abc.abstractmethod
+    def set_joint_velocities(self, names: Sequence[str], q_dot: np.ndarray) -> np.ndarray:
+        """Command velocities q̇ (rad/s), shape (n,), for the named joints, all at once.
+
+        Each value is saturated at its joint's velocity limit (|q̇ᵢ| ≤ v_maxᵢ); joints not named
+        keep their previous command. Returns the commanded (saturated) velocities, shape (n,).
+        Raises RobotError, after stopping the robot, for unknown or repeated names, a length
+        other than len(names), or non-finite values.
+        """
+
+    @abc.abstractmethod
+    def stop(self) -> None:
+        """Set every joint velocity command to zero."""
+
+    @abc.abstractmethod
+    def set_hand(self, side: Side, closed: bool) -> None:
+        """Close (True) or open (False) a hand; its finger joints move together."""
+
+    # ---- time --------------------------------------------------------------------------------
+    @abc.abstractmethod
+    def time(self) -> float:
+        """The robot's clock (s): simulation time in the simulation, robot time on the robot."""
+
+    @abc.abstractmethod
+    def step_frame(self) -> float:
+        """Advance to the next camera frame and return its stamp (s).
+
+        The simulation runs its physics up to the next frame (as fast as possible headless, at
+        real-time pace interactive); the real robot waits for the next image.
+        """
+
+    # ---- life cycle --------------------------------------------------------------------------
+    @abc.abstractmethod
+    def start(self) -> RobotHandle:
+        """Start the backend; returns a handle whose `stop()` (or leaving `with`) stops it."""
+
+    @abc.abstractmethod
+    def shutdown(self) -> None:
+        """Stop the robot (zero velocities) and release the backend's resources."""
+
+
+class RobotHandle:
+    """Returned by `Robot.start()`: the running robot, usable in `with`.
+
+    Attribute access is forwarded to the robot, so ``with backend.start() as robot:`` gives the
+    robot itself to the block; `stop()` (or leaving the block) stops it and releases it.
+    """
+
+    __slots__ = ("robot", "_stopped")
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._stopped = False
+
+    def __getattr__(self, name: str):
+        return getattr(self.robot, name)
+
+    def stop(self) -> None:
+        """Stop the robot (zero velocities) and release it; calling it twice is harmless."""
+        if not self._stopped:
+            self._stopped = True
+            self.robot.shutdown()
+
+    def __enter__(self) -> Robot:
+        return self.robot
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def check_names(names: Sequence[str], known: Sequence[str], what: str) -> tuple[str, ...]:
+    """`names` as a tuple, or RobotError naming the unknown or repeated ones and the accepted ones."""
+    if isinstance(names, str):
+        raise RobotError(f"{what} names must be a sequence of names, got the string {names!r}")
+    names = tuple(names)
+    known_set = set(known)
+    unknown = [n for n in names if n not in known_set]
+    if unknown:
+        raise RobotError(f"unknown {what} name(s) {unknown}; accepted: {list(known)}")
+    if len(set(names)) != len(names):
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        raise RobotError(f"{what} name(s) {repeated} repeated in one command")
+    return names
+
+
+def check_vector(values: np.ndarray, n: int, what: str) -> np.ndarray:
+    """`values` as a float array of shape (n,), or RobotError (wrong shape, non-finite values)."""
+    try:
+        v = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise RobotError(f"{what} must be {n} numbers, got {values!r}") from None
+    if v.shape != (n,):
+        raise RobotError(f"{what} must have shape ({n},) (one value per joint name), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        bad = [i for i in range(n) if not np.isfinite(v[i])]
+        raise RobotError(f"{what} must be finite, got non-finite values at indices {bad}: {v[bad]}")
+    return v
+
+
+def check_side(side: str) -> Side:
+    """`side` if it is "left" or "right", else RobotError."""
+    if side not in SIDES:
+        raise RobotError(f"unknown side {side!r}; accepted: 'left', 'right'")
+    return side  # type: ignore[return-value]
