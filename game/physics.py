@@ -1,0 +1,262 @@
+"""The ball on the tray: a pymunk space in the maze frame m (metres), stepped at a fixed rate.
+
+The ball is a circle of the level's radius rolling in the plane (x, y) of m. Its acceleration is
+that of a rolling solid sphere on an incline, plus rolling resistance:
+
+    a = (5/7)·g_xy − (5/7)·μ_rr·g_z·v/‖v‖          (g_m = (g_x, g_y, g_z), m/s²)
+
+the resistance never reversing the velocity (a ball at rest stays at rest while ‖g_xy‖ ≤ μ_rr·g_z).
+Walls are static boxes (merged runs of wall cells, plus a frame around the grid) with
+restitution; holes and goals are sensor shapes. The ball falls when its *centre* is over a hole
+(within `hole_radius` of the hole cell's centre) and arrives when its centre is in a goal cell.
+
+Tunnelling: the speed is capped (`max_speed`) so that one step moves the ball by at most
+max_speed·dt (1 m/s at 480 Hz: 2.1 mm), far less than the ball's radius and a wall's thickness
+(one cell).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, NamedTuple
+
+import numpy as np
+import pymunk
+
+from game.errors import GameError
+from game.gravity import ROLLING_FACTOR
+from game.level import GOAL, WALL, LevelSpec, cell_to_maze, maze_to_cell
+
+BALL, WALL_TYPE, HOLE_TYPE, GOAL_TYPE = 1, 2, 3, 4
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PhysicsConfig:
+    """Parameters of the ball's physics."""
+
+    rate_hz: float = 480.0
+    """Fixed physics rate (Hz), ≥ 240. Higher is stabler at walls; 480 is the default."""
+    max_speed: float = 1.0
+    """Speed cap (m/s); with rate_hz it bounds the travel per step (must stay < ball radius)."""
+    rolling_resistance: float = 0.005
+    """μ_rr, dimensionless (0 … 0.05, typically 0.005): deceleration (5/7)·μ_rr·g_z; 0 disables it."""
+    restitution: float = 0.5
+    """Coefficient of restitution of the walls (0 … 1): the normal speed kept after a bounce."""
+    wall_friction: float = 0.0
+    """Coulomb friction between the ball and the walls (0 … 1)."""
+    hole_radius: float = 0.4
+    """Radius of a hole's opening as a fraction of the cell (0 < … ≤ 0.5)."""
+    slop: float = 1e-4
+    """pymunk's collision slop (metres): the overlap allowed between ball and walls (0.1 mm)."""
+
+    def __post_init__(self) -> None:
+        if not self.rate_hz >= 240.0:
+            raise GameError(f"rate_hz must be ≥ 240 Hz so the ball cannot tunnel, got {self.rate_hz!r}")
+        if not 0 < self.max_speed <= 5.0:
+            raise GameError(f"max_speed must be in (0, 5] m/s, got {self.max_speed!r}")
+        if not 0 <= self.rolling_resistance <= 0.5:
+            raise GameError(f"rolling_resistance must be in [0, 0.5], got {self.rolling_resistance!r}")
+        if not 0 <= self.restitution <= 1:
+            raise GameError(f"restitution must be in [0, 1], got {self.restitution!r}")
+        if not 0 <= self.wall_friction <= 1:
+            raise GameError(f"wall_friction must be in [0, 1], got {self.wall_friction!r}")
+        if not 0 < self.hole_radius <= 0.5:
+            raise GameError(f"hole_radius must be in (0, 0.5] cells, got {self.hole_radius!r}")
+        if not 0 < self.slop < 1e-3:
+            raise GameError(f"slop must be in (0, 1e-3) metres, got {self.slop!r}")
+
+    @property
+    def dt(self) -> float:
+        """The fixed step (seconds)."""
+        return 1.0 / self.rate_hz
+
+
+class StepResult(NamedTuple):
+    """What happened during one physics step."""
+
+    fell: bool
+    """The ball's centre came over a hole (it is then back at the start, at rest)."""
+    arrived: bool
+    """The ball's centre entered a goal cell."""
+
+
+Contact = Literal["hole", "goal"]
+
+
+class BallPhysics:
+    """The ball in a level's maze, stepped at a fixed rate with `step(g_m)`.
+
+    >>> from game.level import parse_level
+    >>> level = parse_level('cell = 0.02\\ngrid = \"\"\"\\n#####\\n#S..#\\n#..G#\\n#####\\n\"\"\"')
+    >>> ball = BallPhysics(level)
+    >>> for _ in range(48):
+    ...     _ = ball.step((1.0, 0.0, 9.7))
+    >>> round(float(ball.velocity_m[0]), 3)   # (5/7)·(1 − 0.005·9.7)·0.1 s
+    0.068
+    """
+
+    def __init__(self, level: LevelSpec, config: PhysicsConfig | None = None):
+        self.level = level
+        self.config = config = PhysicsConfig() if config is None else config
+        if config.max_speed * config.dt >= 0.5 * level.ball_radius:
+            raise GameError(
+                f"max_speed·dt = {config.max_speed * config.dt * 1000:.2f} mm per step must stay below half the "
+                f"ball's radius ({level.ball_radius * 500:.2f} mm): raise rate_hz or lower max_speed"
+            )
+        self.space = space = pymunk.Space()
+        space.collision_slop = config.slop
+        space.iterations = 20
+        self._g_xy = (0.0, 0.0)
+        self._g_z = 9.81
+        self._build_walls()
+        self._build_sensors()
+
+        mass = 0.01
+        self.body = pymunk.Body(mass, float("inf"))
+        self.body.velocity_func = self._update_velocity
+        self.ball = pymunk.Circle(self.body, level.ball_radius)
+        self.ball.elasticity = 1.0
+        self.ball.friction = 1.0
+        self.ball.collision_type = BALL
+        space.add(self.body, self.ball)
+        self._touching: dict[pymunk.Shape, Contact] = {}
+        space.on_collision(BALL, HOLE_TYPE, begin=self._begin, separate=self._separate, data="hole")
+        space.on_collision(BALL, GOAL_TYPE, begin=self._begin, separate=self._separate, data="goal")
+        self.reset()
+
+    # --- construction -------------------------------------------------------------------------
+    def _build_walls(self) -> None:
+        level, s = self.level, self.level.cell
+        body = self.space.static_body
+        shapes = []
+        for r, row in enumerate(level.grid):
+            c = 0
+            while c < level.cols:
+                if row[c] != WALL:
+                    c += 1
+                    continue
+                c0 = c
+                while c < level.cols and row[c] == WALL:
+                    c += 1
+                (x0, y0), (x1, y1) = cell_to_maze(level, (r, c0)) - s / 2, cell_to_maze(level, (r, c - 1)) + s / 2
+                shapes.append(pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+        # A frame one cell thick around the grid: the ball cannot leave even an open-edged grid.
+        W, D = level.size_m
+        hw, hd = W / 2, D / 2
+        for x0, y0, x1, y1 in (
+            (-hw - s, -hd - s, hw + s, -hd),
+            (-hw - s, hd, hw + s, hd + s),
+            (-hw - s, -hd, -hw, hd),
+            (hw, -hd, hw + s, hd),
+        ):
+            shapes.append(pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+        for shape in shapes:
+            shape.elasticity = self.config.restitution
+            shape.friction = self.config.wall_friction
+            shape.collision_type = WALL_TYPE
+        self.space.add(*shapes)
+
+    def _build_sensors(self) -> None:
+        level, s = self.level, self.level.cell
+        body = self.space.static_body
+        self._hole_centres = {}
+        for cell in level.holes:
+            centre = tuple(cell_to_maze(level, cell))
+            shape = pymunk.Circle(body, self.config.hole_radius * s, centre)
+            shape.sensor, shape.collision_type = True, HOLE_TYPE
+            self._hole_centres[shape] = np.array(centre)
+            self.space.add(shape)
+        for cell in level.goals:
+            x, y = cell_to_maze(level, cell)
+            h = s / 2
+            shape = pymunk.Poly(body, [(x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h)])
+            shape.sensor, shape.collision_type = True, GOAL_TYPE
+            self.space.add(shape)
+
+    # --- pymunk callbacks ---------------------------------------------------------------------
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: Contact) -> None:
+        other = arbiter.shapes[1] if arbiter.shapes[0] is self.ball else arbiter.shapes[0]
+        self._touching[other] = kind
+
+    def _separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, kind: Contact) -> None:
+        other = arbiter.shapes[1] if arbiter.shapes[0] is self.ball else arbiter.shapes[0]
+        self._touching.pop(other, None)
+
+    def _update_velocity(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        """a = (5/7)·g_xy − (5/7)·μ_rr·g_z·v̂, never reversing v; then the speed cap."""
+        vx, vy = body.velocity
+        gx, gy = self._g_xy
+        vx += ROLLING_FACTOR * gx * dt
+        vy += ROLLING_FACTOR * gy * dt
+        speed = (vx * vx + vy * vy) ** 0.5
+        dv = ROLLING_FACTOR * self.config.rolling_resistance * max(self._g_z, 0.0) * dt
+        if speed <= dv:
+            vx = vy = 0.0
+        else:
+            k = (speed - dv) / speed
+            if speed - dv > self.config.max_speed:
+                k = self.config.max_speed / speed
+            vx, vy = vx * k, vy * k
+        body.velocity = vx, vy
+
+    # --- public -------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Put the ball at rest on the start cell's centre."""
+        self.body.position = tuple(float(a) for a in cell_to_maze(self.level, self.level.start))
+        self.body.velocity = (0.0, 0.0)
+        self.space.reindex_shapes_for_body(self.body)
+
+    def place(self, p_m: np.ndarray, v_m: np.ndarray = (0.0, 0.0)) -> None:
+        """Put the ball's centre at p_m (2,) with velocity v_m (2,) in the maze frame (m, m/s)."""
+        p_m, v_m = np.asarray(p_m, dtype=float), np.asarray(v_m, dtype=float)
+        if p_m.shape != (2,) or v_m.shape != (2,) or not np.all(np.isfinite(np.r_[p_m, v_m])):
+            raise GameError(f"place() takes two finite 2-vectors (m, m/s), got {p_m!r}, {v_m!r}")
+        self.body.position = tuple(p_m)
+        self.body.velocity = tuple(v_m)
+        self.space.reindex_shapes_for_body(self.body)
+
+    @property
+    def position_m(self) -> np.ndarray:
+        """The ball's centre (x, y) in the maze frame m (metres)."""
+        return np.array(self.body.position)
+
+    @property
+    def velocity_m(self) -> np.ndarray:
+        """The ball's velocity (x, y) in the maze frame m (m/s)."""
+        return np.array(self.body.velocity)
+
+    def step(self, g_m: np.ndarray | tuple[float, float, float]) -> StepResult:
+        """Advance one fixed step dt under gravity g_m (3,) in the maze frame (m/s², see game.gravity).
+
+        On a fall the ball is put back at the start, at rest, and `fell` is True.
+        """
+        gx, gy, gz = (float(v) for v in g_m)
+        if not np.isfinite(gx + gy + gz):
+            raise GameError(f"gravity must be 3 finite numbers (m/s²), got {tuple(g_m)!r}")
+        self._g_xy, self._g_z = (gx, gy), gz
+        self.space.step(self.config.dt)
+        p = self.position_m
+        fell = arrived = False
+        for shape, kind in list(self._touching.items()):
+            if kind == "hole":
+                if np.hypot(*(p - self._hole_centres[shape])) < shape.radius:
+                    fell = True
+            elif self.level.symbol(maze_to_cell(self.level, p)) == GOAL:
+                arrived = True
+        if fell:
+            arrived = False
+            self.reset()
+        return StepResult(fell, arrived)
+
+    def cell(self) -> tuple[int, int]:
+        """The grid cell (row, col) under the ball's centre."""
+        return maze_to_cell(self.level, self.position_m)
+
+    def over_hole(self) -> bool:
+        """True if the centre is over a hole's opening (used by tests; `step` acts on it)."""
+        p = self.position_m
+        r = self.config.hole_radius * self.level.cell
+        return any(np.hypot(*(p - cell_to_maze(self.level, h))) < r for h in self.level.holes)
+
+
+__all__ = ["BallPhysics", "PhysicsConfig", "StepResult"]
