@@ -38,10 +38,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from app.errors import RobotError
+
 __all__ = [
     "EYE_JOINT_LIMITS",
     "EYE_OPTICAL_OFFSET",
     "OPTICAL_ROTATION",
+    "ModelError",
+    "joint_axis",
     "joint_origin",
     "mesh_root",
     "romeo_urdf_path",
@@ -69,8 +73,11 @@ _EYE_LINK_MASS = 1e-3  # kg: tiny, so that PyBullet keeps the eye links as movab
 _EYE_LINK_INERTIA = 1e-7  # kg·m²
 
 
-class DescriptionError(ValueError):
-    """The URDF could not be derived (missing file, unknown joint, bad origin)."""
+class ModelError(RobotError, ValueError):
+    """Bad input to Romeo's description or model (unknown joint or frame, bad q, bad bias).
+
+    A `ValueError`, and a `RobotError` so that the CLI prints it on one line.
+    """
 
 
 def _share_dir() -> Path:
@@ -78,10 +85,10 @@ def _share_dir() -> Path:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover - install problem
-        raise DescriptionError("the package example-robot-data is not installed (pip install example-robot-data)") from exc
+        raise ModelError("the package example-robot-data is not installed (pip install example-robot-data)") from exc
     share = Path(dist.locate_file("cmeel.prefix/share")).resolve()
     if not (share / _SOURCE_RELPATH).is_file():  # pragma: no cover - install problem
-        raise DescriptionError(f"example-robot-data has no {_SOURCE_RELPATH} under {share}")
+        raise ModelError(f"example-robot-data has no {_SOURCE_RELPATH} under {share}")
     return share
 
 
@@ -147,7 +154,7 @@ def _insert_eye(robot: ET.Element, side: str) -> None:
     joints = {j.get("name"): j for j in robot.findall("joint")}
     fixed = joints.get(f"{cam}_joint")
     if fixed is None:
-        raise DescriptionError(f"romeo.urdf has no joint {cam}_joint to replace")
+        raise ModelError(f"romeo.urdf has no joint {cam}_joint to replace")
     parent = fixed.find("parent").get("link")
     hMf = _get_origin(fixed)  # original camera frame in the head link
     f_in_e = pin.SE3(np.eye(3), np.array([EYE_OPTICAL_OFFSET, 0.0, 0.0]))
@@ -191,11 +198,11 @@ def _nominal_text() -> str:
 
 def _check_origin(name: str, M) -> pin.SE3:
     if not isinstance(M, pin.SE3):
-        raise DescriptionError(f"joint origin for {name!r} must be a pinocchio.SE3, got {type(M).__name__}")
+        raise ModelError(f"joint origin for {name!r} must be a pinocchio.SE3, got {type(M).__name__}")
     if not (np.all(np.isfinite(M.translation)) and np.all(np.isfinite(M.rotation))):
-        raise DescriptionError(f"joint origin for {name!r} must be finite, got\n{M}")
+        raise ModelError(f"joint origin for {name!r} must be finite, got\n{M}")
     if not np.allclose(M.rotation @ M.rotation.T, np.eye(3), atol=1e-9) or np.linalg.det(M.rotation) < 0:
-        raise DescriptionError(f"joint origin for {name!r} has a rotation that is not orthonormal:\n{M.rotation}")
+        raise ModelError(f"joint origin for {name!r} has a rotation that is not orthonormal:\n{M.rotation}")
     return M
 
 
@@ -206,7 +213,7 @@ def romeo_urdf_text(joint_origins: Mapping[str, pin.SE3] | None = None) -> str:
         frame in its parent link frame) replacing the named joints' `<origin>`. Gives the variant
         URDFs of the believed model; the nominal text is returned unchanged when it is empty.
 
-    Raises `DescriptionError` (a `ValueError`) for an unknown joint name or a non-rigid origin.
+    Raises `ModelError` (a `ValueError`) for an unknown joint name or a non-rigid origin.
     """
     text = _nominal_text()
     if not joint_origins:
@@ -215,20 +222,37 @@ def romeo_urdf_text(joint_origins: Mapping[str, pin.SE3] | None = None) -> str:
     joints = {j.get("name"): j for j in robot.findall("joint")}
     for name, M in joint_origins.items():
         if name not in joints:
-            raise DescriptionError(f"unknown joint {name!r}; the URDF's joints are: {', '.join(sorted(joints))}")
+            raise ModelError(f"unknown joint {name!r}; the URDF's joints are: {', '.join(sorted(joints))}")
         _set_origin(joints[name], _check_origin(name, M))
     return ('<?xml version="1.0" ?>\n<!-- Variant of the derived Romeo URDF with modified joint origins (romeo-maze). -->\n'
             + ET.tostring(robot, encoding="unicode") + "\n")
 
 
+@functools.lru_cache(maxsize=1)
+def _nominal_joints() -> dict[str, ET.Element]:
+    """The nominal URDF's joint elements by name (read only)."""
+    robot = ET.fromstring(_nominal_text().split("\n", 2)[2])
+    return {j.get("name"): j for j in robot.findall("joint")}
+
+
+def _find_joint(name: str) -> ET.Element:
+    joints = _nominal_joints()
+    if name in joints:
+        return joints[name]
+    names = sorted(joints)
+    raise ModelError(f"unknown joint {name!r}; the URDF's joints are: {', '.join(names)}")
+
+
 def joint_origin(name: str) -> pin.SE3:
     """parentMjoint: the nominal `<origin>` of joint `name` in the derived URDF (pose in its parent link)."""
-    robot = ET.fromstring(_nominal_text().split("\n", 2)[2])
-    for joint in robot.findall("joint"):
-        if joint.get("name") == name:
-            return _get_origin(joint)
-    names = sorted(j.get("name") for j in robot.findall("joint"))
-    raise DescriptionError(f"unknown joint {name!r}; the URDF's joints are: {', '.join(names)}")
+    return _get_origin(_find_joint(name))
+
+
+def joint_axis(name: str) -> np.ndarray:
+    """Unit axis (3,) of joint `name`, in the joint frame (URDF `<axis>`, default x)."""
+    axis = _find_joint(name).find("axis")
+    a = np.array([float(s) for s in (axis.get("xyz") if axis is not None else "1 0 0").split()])
+    return a / np.linalg.norm(a)
 
 
 def romeo_urdf_path(joint_origins: Mapping[str, pin.SE3] | None = None) -> Path:

@@ -1,0 +1,197 @@
+"""Calibration bias: the controller's *believed* model of Romeo versus the true robot.
+
+The simulated robot runs the nominal derived URDF; the controller is given a model and camera
+intrinsics that are off by a `CalibrationBias`, as the paper does to show that visual servoing
+tolerates calibration errors (Section V of [Claudio16]: 3 cm on each translation axis and 2° in
+rotation on the extrinsics, +40 px on the focal lengths, +10 px on the principal point).
+
+Each extrinsic error is a 6-vector δ = (t, θu): translation t (m) then rotation vector θu (rad),
+meaning the rigid transform δ = SE3(exp3(θu), t) applied on the right of the nominal one:
+
+- camera: the believed optical frame ĉ is cMĉ = δ from the true c, so eMĉ = eMc · δ and
+  tMĉ(q) = tMc(q) · δ (both eyes get the same δ);
+- hand target: the believed target ĥ on wrist w is wMĥ = wMh · δ (`believed_wMh`);
+- joint offset θ₀ (rad): the joint's origin is rotated by θ₀ about its axis, so the believed
+  kinematics at encoder reading q are the true ones at q + θ₀ (an encoder offset);
+- link-length scale s: the translations of the arm joints' origins after the shoulder
+  (upper arm 0.205 m, forearm 0.1823 m) are multiplied by s.
+
+>>> bias = CalibrationBias.paper()
+>>> bias.d_focal_px, bias.cMe_error[:3]
+(40.0, (0.03, 0.03, 0.03))
+>>> CalibrationBias.none().is_zero
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+
+from app.robot.description import ModelError, joint_axis, joint_origin, romeo_urdf_text
+from app.robot.model import RomeoModel
+from app.robot.romeo import ACTIVE_JOINTS, ARM, SIDES, Side
+from servo.camera import CameraIntrinsics
+
+__all__ = ["CalibrationBias", "believed_intrinsics", "believed_model", "believed_wMh", "error_se3"]
+
+_ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+_MAX_TRANSLATION = 0.2  # m, per axis
+_MAX_ROTATION = 0.5  # rad, norm of θu
+_MAX_PIXELS = 200.0  # px
+_MAX_JOINT_OFFSET = 0.5  # rad
+_SCALE_RANGE = (0.5, 1.5)
+_CAMERA_JOINTS = ("CameraLeftEye_optical_joint", "CameraRightEye_optical_joint")
+_SCALED_JOINTS = tuple(j for side in SIDES for j in ARM[side][1:])  # after the shoulder pitch
+
+PAPER_TRANSLATION = 0.03
+"""The paper's extrinsic translation error on each axis (m)."""
+PAPER_ROTATION = math.radians(2.0)
+"""The paper's extrinsic rotation error (rad): θu has 2° on each axis (a 3.46° rotation about (1,1,1))."""
+PAPER_FOCAL_PX = 40.0
+"""The paper's focal-length error (pixels, added to px and py)."""
+PAPER_PRINCIPAL_PX = 10.0
+"""The paper's principal-point error (pixels, added to u0 and v0)."""
+
+
+def _vec6(name: str, value) -> tuple[float, ...]:
+    if isinstance(value, pin.SE3):
+        value = (*value.translation, *pin.log3(value.rotation))
+    v = np.asarray(value, dtype=float)
+    if v.shape != (6,):
+        raise ModelError(f"{name} must be a 6-vector (tx, ty, tz [m], θux, θuy, θuz [rad]) or a pin.SE3, got shape {v.shape}")
+    if not np.isfinite(v).all():
+        raise ModelError(f"{name} must be finite, got {v.tolist()}")
+    if np.any(np.abs(v[:3]) > _MAX_TRANSLATION):
+        raise ModelError(f"{name} translation must be within ±{_MAX_TRANSLATION} m per axis, got {v[:3].tolist()}")
+    if np.linalg.norm(v[3:]) > _MAX_ROTATION:
+        raise ModelError(f"{name} rotation must be at most {_MAX_ROTATION} rad, got |θu| = {np.linalg.norm(v[3:]):.3g}")
+    return tuple(float(x) for x in v)
+
+
+def error_se3(error: Sequence[float]) -> pin.SE3:
+    """δ = SE3(exp3(θu), t) of a 6-vector error (t [m], θu [rad])."""
+    e = np.asarray(error, dtype=float)
+    return pin.SE3(pin.exp3(e[3:]), e[:3].copy())
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CalibrationBias:
+    """How far the controller's beliefs are from the true robot (see the module doc for signs).
+
+    Extrinsic errors accept a 6-vector (t [m], θu [rad]) or a `pin.SE3`; they are stored as tuples.
+    """
+
+    d_focal_px: float = 0.0
+    """Added to both focal lengths px, py (pixels; |·| ≤ 200)."""
+    d_principal_px: float = 0.0
+    """Added to both principal-point coordinates u0, v0 (pixels; |·| ≤ 200)."""
+    cMe_error: tuple[float, ...] = _ZERO6
+    """Eye-to-camera extrinsic error δ (t m, θu rad): believed eMĉ = eMc · δ (|t_i| ≤ 0.2, |θu| ≤ 0.5)."""
+    wMh_error: Mapping[Side, tuple[float, ...]] = field(default_factory=lambda: {s: _ZERO6 for s in SIDES})
+    """Hand-target-to-wrist extrinsic error δ per hand: believed wMĥ = wMh · δ; missing sides are zero."""
+    joint_offsets: Mapping[str, float] = field(default_factory=dict)
+    """Encoder offsets θ₀ by joint name (rad, |·| ≤ 0.5): believed kinematics(q) = true(q + θ₀)."""
+    link_length_scale: float = 1.0
+    """Scale of the arm segment lengths (dimensionless, 0.5…1.5; 1.0 = exact)."""
+
+    def __post_init__(self) -> None:
+        for name in ("d_focal_px", "d_principal_px"):
+            value = float(getattr(self, name))
+            if not math.isfinite(value) or abs(value) > _MAX_PIXELS:
+                raise ModelError(f"CalibrationBias.{name} must be finite and within ±{_MAX_PIXELS} px, got {value!r}")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "cMe_error", _vec6("CalibrationBias.cMe_error", self.cMe_error))
+        hands = dict(self.wMh_error)
+        unknown = set(hands) - set(SIDES)
+        if unknown:
+            raise ModelError(f"CalibrationBias.wMh_error keys must be 'left' or 'right', got {sorted(unknown)}")
+        object.__setattr__(self, "wMh_error", MappingProxyType(
+            {s: _vec6(f"CalibrationBias.wMh_error[{s!r}]", hands.get(s, _ZERO6)) for s in SIDES}))
+        offsets = {}
+        for name, value in dict(self.joint_offsets).items():
+            if name not in ACTIVE_JOINTS:
+                raise ModelError(f"CalibrationBias.joint_offsets: unknown joint {name!r}; accepted: {', '.join(ACTIVE_JOINTS)}")
+            value = float(value)
+            if not math.isfinite(value) or abs(value) > _MAX_JOINT_OFFSET:
+                raise ModelError(f"CalibrationBias.joint_offsets[{name!r}] must be finite and within ±{_MAX_JOINT_OFFSET} rad, got {value!r}")
+            offsets[name] = value
+        object.__setattr__(self, "joint_offsets", MappingProxyType(offsets))
+        scale = float(self.link_length_scale)
+        if not (math.isfinite(scale) and _SCALE_RANGE[0] <= scale <= _SCALE_RANGE[1]):
+            raise ModelError(f"CalibrationBias.link_length_scale must be within {_SCALE_RANGE}, got {scale!r}")
+        object.__setattr__(self, "link_length_scale", scale)
+
+    @classmethod
+    def none(cls) -> CalibrationBias:
+        """No bias: the believed model is the true one."""
+        return cls()
+
+    @classmethod
+    def paper(cls, scale: float = 1.0) -> CalibrationBias:
+        """The paper's bias times `scale` (0 = none): 3 cm per axis and θu = 2° per axis on the camera
+        and both hand-target extrinsics, +40 px focal lengths, +10 px principal point.
+
+        No joint offsets and exact link lengths; add them with `with_kinematic_errors`.
+        """
+        s = float(scale)
+        if not (math.isfinite(s) and 0.0 <= s <= 5.0):
+            raise ModelError(f"paper bias scale must be within [0, 5], got {scale!r}")
+        e = (PAPER_TRANSLATION * s,) * 3 + (PAPER_ROTATION * s,) * 3
+        return cls(d_focal_px=PAPER_FOCAL_PX * s, d_principal_px=PAPER_PRINCIPAL_PX * s, cMe_error=e,
+                   wMh_error={side: e for side in SIDES})
+
+    def with_kinematic_errors(self, *, joint_offsets: Mapping[str, float] | None = None,
+                              link_length_scale: float | None = None) -> CalibrationBias:
+        """This bias with encoder offsets (rad by joint name) and/or an arm link-length scale."""
+        return replace(self,
+                       joint_offsets=dict(self.joint_offsets) if joint_offsets is None else dict(joint_offsets),
+                       link_length_scale=self.link_length_scale if link_length_scale is None else link_length_scale)
+
+    @property
+    def is_zero(self) -> bool:
+        """True if the believed model and intrinsics equal the true ones."""
+        return (self.d_focal_px == 0.0 and self.d_principal_px == 0.0 and not any(self.cMe_error)
+                and not any(any(e) for e in self.wMh_error.values())
+                and not any(self.joint_offsets.values()) and self.link_length_scale == 1.0)
+
+    def joint_origins(self) -> dict[str, pin.SE3]:
+        """The URDF joint origins (parentMjoint) this bias changes, for `romeo_urdf_text(joint_origins=…)`."""
+        origins: dict[str, pin.SE3] = {}
+        if any(self.cMe_error):
+            delta = error_se3(self.cMe_error)
+            for name in _CAMERA_JOINTS:
+                origins[name] = joint_origin(name) * delta
+        if self.link_length_scale != 1.0:
+            for name in _SCALED_JOINTS:
+                M = joint_origin(name)
+                origins[name] = pin.SE3(M.rotation, M.translation * self.link_length_scale)
+        for name, offset in self.joint_offsets.items():
+            if offset:
+                M = origins.get(name, joint_origin(name))
+                origins[name] = M * pin.SE3(pin.exp3(joint_axis(name) * offset), np.zeros(3))
+        return origins
+
+
+def believed_model(bias: CalibrationBias) -> RomeoModel:
+    """The controller's model of Romeo under `bias` (the nominal model for `CalibrationBias.none()`)."""
+    if not isinstance(bias, CalibrationBias):
+        raise ModelError(f"bias must be a CalibrationBias, got {type(bias).__name__}")
+    return RomeoModel.build(romeo_urdf_text(bias.joint_origins()))
+
+
+def believed_intrinsics(nominal: CameraIntrinsics, bias: CalibrationBias) -> CameraIntrinsics:
+    """`nominal` with the bias's focal and principal-point errors added (pixels)."""
+    return nominal.with_bias(d_focal=bias.d_focal_px, d_principal=bias.d_principal_px)
+
+
+def believed_wMh(wMh: pin.SE3, bias: CalibrationBias, side: Side) -> pin.SE3:
+    """The believed hand-target pose on the wrist: wMĥ = wMh · δ, δ = the bias's `wMh_error[side]`."""
+    if side not in SIDES:
+        raise ModelError(f"side must be 'left' or 'right', got {side!r}")
+    return wMh * error_se3(bias.wMh_error[side])
