@@ -1,0 +1,194 @@
+"""The auto-player: from the ball's position and velocity in the maze, the tray tilt to command.
+
+As in the paper's demo it is given the ball's state from the simulation. It plans the route on
+the grid (Dijkstra from the goals; entering a cell next to a hole costs more, holes and walls are
+never entered) and, at each call, drives the ball along the current straight corridor with a
+feedback law in the maze plane:
+
+    along the corridor d:   v* = min(v_max, √(v_end² + 2·a_b·s)),   a_d = k_v·(v* − v·d)
+    across it (normal n):   a_n = −k_p·e_n − k_d·(v·n)
+
+where s is the distance left to the corridor's end (the next turn, predicted `lead` seconds ahead
+to absorb the tray's lag), v_end the speed allowed there (0 at an open turn, `v_wall` if a wall
+stops the ball beyond it, v_max into the goal), e_n the offset from the corridor's centre line.
+The acceleration (a_d·d + a_n·n, capped) is turned into the tilt that produces it on a rolling
+sphere, each angle within ±`tilt_limit` (`game.gravity.tilt_for_acceleration`).
+
+The output is a `Tilt` (about the maze's x and y axes, relative to the level's flat start pose;
+sign convention in game.gravity); `tilt_rotation(tilt)` gives the desired rotation oRo*.
+
+>>> from game.level import parse_level
+>>> level = parse_level('cell = 0.02\\ngrid = \"\"\"\\n#####\\n#S.G#\\n#####\\n\"\"\"')
+>>> player = AutoPlayer(level)
+>>> tilt = player.command(cell_to_maze(level, level.start), (0.0, 0.0))
+>>> tilt.about_y < 0 and abs(tilt.about_x) < 1e-9      # roll toward +x, to the goal
+True
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+
+from game.errors import GameError
+from game.gravity import G, ROLLING_FACTOR, Tilt, tilt_for_acceleration
+from game.level import WALL, HOLE, Cell, LevelSpec, cell_to_maze, maze_to_cell, neighbours
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlayerConfig:
+    """Tuning of the auto-player (the defaults suit a tray lag of 0.3–1 s)."""
+
+    tilt_limit: float = 0.28
+    """Largest tilt about each axis (radians, 0.05 … 0.5; the original demo used about 0.25–0.32)."""
+    v_max: float = 0.08
+    """Cruise speed along a corridor (m/s, 0.02 … 0.3)."""
+    v_max_near_hole: float = 0.04
+    """Cruise speed on a corridor that passes next to a hole (m/s)."""
+    v_wall: float = 0.03
+    """Speed allowed at a turn whose far side is a wall: the wall stops the ball (m/s)."""
+    a_brake: float = 0.15
+    """Planned deceleration before a turn (m/s², 0.05 … 1)."""
+    k_v: float = 2.0
+    """Gain of the speed loop along the corridor (1/s)."""
+    k_p: float = 6.0
+    """Stiffness of the centring across the corridor (1/s²)."""
+    k_d: float = 4.0
+    """Damping across the corridor (1/s)."""
+    lead: float = 0.3
+    """Look-ahead (seconds) on the distance left, to absorb the tray's lag (≈ its time constant)."""
+    hole_cost: float = 4.0
+    """Extra path cost of a cell next to a hole (cells)."""
+    turn_tolerance: float = 0.25
+    """How close to a turn's cell centre the ball must be (cells) before the turn is taken."""
+
+    def __post_init__(self) -> None:
+        if not 0.01 <= self.tilt_limit <= 0.6:
+            raise GameError(f"tilt_limit must be in [0.01, 0.6] rad, got {self.tilt_limit!r}")
+        for name in ("v_max", "v_max_near_hole", "a_brake", "k_v", "k_p", "k_d"):
+            if not getattr(self, name) > 0:
+                raise GameError(f"PlayerConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("v_wall", "lead", "hole_cost"):
+            if not getattr(self, name) >= 0:
+                raise GameError(f"PlayerConfig.{name} must be ≥ 0, got {getattr(self, name)!r}")
+        if not 0 < self.turn_tolerance < 0.5:
+            raise GameError(f"turn_tolerance must be in (0, 0.5) cells, got {self.turn_tolerance!r}")
+
+    @property
+    def a_max(self) -> float:
+        """The largest in-plane acceleration the tilt limit allows on one axis (m/s²)."""
+        return ROLLING_FACTOR * G * float(np.sin(self.tilt_limit))
+
+
+class AutoPlayer:
+    """Plans a level's route once and, per call, returns the tilt that moves the ball along it."""
+
+    def __init__(self, level: LevelSpec, config: PlayerConfig | None = None):
+        self.level = level
+        self.config = PlayerConfig() if config is None else config
+        self.cost, self.next_hop = self._plan()
+        self._target: Cell | None = None
+
+    def reset(self) -> None:
+        """Forget the current corridor (after a restart)."""
+        self._target = None
+
+    # --- planning -----------------------------------------------------------------------------
+    def _near_hole(self, cell: Cell) -> bool:
+        return any(self.level.symbol(n) == HOLE for n in neighbours(cell))
+
+    def _plan(self) -> tuple[dict[Cell, float], dict[Cell, Cell]]:
+        """Dijkstra from the goals over open cells: cost to go and next cell toward a goal."""
+        level = self.level
+        cost = {g: 0.0 for g in level.goals}
+        next_hop: dict[Cell, Cell] = {}
+        heap = [(0.0, g) for g in sorted(level.goals)]
+        while heap:
+            c0, cell = heapq.heappop(heap)
+            if c0 > cost[cell]:
+                continue
+            for n in neighbours(cell):
+                if not level.is_open(n):
+                    continue
+                c1 = c0 + 1.0 + (self.config.hole_cost if self._near_hole(n) else 0.0)
+                if c1 < cost.get(n, np.inf):
+                    cost[n], next_hop[n] = c1, cell
+                    heapq.heappush(heap, (c1, n))
+        if level.start not in cost:
+            raise GameError(f"level {level.name!r}: no route from the start to a goal avoiding holes")
+        return cost, next_hop
+
+    def route(self, cell: Cell) -> list[Cell]:
+        """The planned cells from `cell` to a goal, both included."""
+        cell = self._nearest_open(cell)
+        path = [cell]
+        while path[-1] in self.next_hop:
+            path.append(self.next_hop[path[-1]])
+        return path
+
+    def path_length(self) -> int:
+        """Number of moves from the start to a goal along the planned route (cells)."""
+        return len(self.route(self.level.start)) - 1
+
+    def _nearest_open(self, cell: Cell) -> Cell:
+        if cell in self.cost:
+            return cell
+        r0, c0 = cell
+        best = min(self.cost, key=lambda rc: (rc[0] - r0) ** 2 + (rc[1] - c0) ** 2)
+        return best
+
+    # --- control ------------------------------------------------------------------------------
+    def command(self, ball_m: np.ndarray, ball_v_m: np.ndarray) -> Tilt:
+        """The tilt (radians, about m's x and y; see game.gravity) for the ball at ball_m (2,), m, moving at ball_v_m (2,), m/s."""
+        p = np.asarray(ball_m, dtype=float)
+        v = np.asarray(ball_v_m, dtype=float)
+        if p.shape != (2,) or v.shape != (2,) or not np.all(np.isfinite(np.r_[p, v])):
+            raise GameError(f"the ball's state must be two finite 2-vectors (m, m/s), got {ball_m!r}, {ball_v_m!r}")
+        cfg, level, s = self.config, self.level, self.level.cell
+        path = self.route(maze_to_cell(level, p))
+        if len(path) == 1:  # in a goal cell already: keep rolling toward its centre
+            a = cfg.k_p * (cell_to_maze(level, path[0]) - p) - cfg.k_d * v
+            return tilt_for_acceleration(self._cap(a), cfg.tilt_limit)
+        # The corridor: the straight run of the route from the ball's cell.
+        d_rc = np.subtract(path[1], path[0])
+        end = 1
+        while end + 1 < len(path) and tuple(np.subtract(path[end + 1], path[end])) == tuple(d_rc):
+            end += 1
+        # If the ball has not yet reached the centre line of its cell's corridor turn, hold the turn.
+        start_c = cell_to_maze(level, path[0])
+        d = np.array([d_rc[1], d_rc[0]], dtype=float)  # (row, col) step → (x, y) direction
+        n = np.array([-d[1], d[0]])
+        corner = cell_to_maze(level, path[end])
+        near_hole = any(self._near_hole(c) for c in path[: end + 1]) or self._near_hole(path[end])
+        v_cruise = cfg.v_max_near_hole if near_hole else cfg.v_max
+        beyond = tuple(np.add(path[end], d_rc))
+        if level.symbol(path[end]) == "G" and end == len(path) - 1:
+            v_end = v_cruise
+        elif level.symbol(beyond) == WALL:
+            v_end = min(cfg.v_wall, v_cruise)
+        else:
+            v_end = 0.0
+        p_ahead = p + cfg.lead * v
+        dist = float((corner - p_ahead) @ d)
+        v_along = float(v @ d)
+        if dist >= 0:
+            v_star = min(v_cruise, np.sqrt(v_end**2 + 2 * cfg.a_brake * dist))
+        else:
+            v_star = -min(v_cruise, np.sqrt(2 * cfg.a_brake * -dist))
+        e_n = float((p - start_c) @ n)
+        v_n = float(v @ n)
+        # Take the turn only once the ball is close to the line of the new corridor; until then
+        # hold it on the previous corridor's axis (its across-error here is e_n).
+        if abs(e_n) > cfg.turn_tolerance * s:
+            a_d = cfg.k_p * float((start_c - p) @ d) - cfg.k_d * v_along
+        else:
+            a_d = cfg.k_v * (v_star - v_along)
+        a_n = -cfg.k_p * e_n - cfg.k_d * v_n
+        return tilt_for_acceleration(self._cap(a_d * d + a_n * n), cfg.tilt_limit)
+
+    def _cap(self, a: np.ndarray) -> np.ndarray:
+        a_max = self.config.a_max
+        norm = float(np.hypot(*a))
+        return a if norm <= a_max else a * (a_max / norm)

@@ -1,0 +1,136 @@
+"""Game-only solving: the auto-player plays a level on an ideal tray, no robot.
+
+The tray's tilt follows the player's command through a first-order lag of time constant τ
+(default 0.3 s), exactly discretised at the tray's update rate:
+
+    tilt ← tilt + (1 − e^(−h/τ))·(command − tilt)
+
+The player is called at `control_rate_hz` (the camera's rate), the tray pose is fed to the engine
+with its timestamp at `tray_rate_hz`, and the engine steps the physics at its own fixed rate.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from game.autoplayer import AutoPlayer, PlayerConfig
+from game.engine import GameEngine, tilted_pose
+from game.errors import GameError
+from game.gravity import Tilt
+from game.level import LevelSpec
+from game.physics import PhysicsConfig
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SolveConfig:
+    """How a game-only run is played."""
+
+    lag: float = 0.3
+    """Time constant τ of the tray's first-order lag (seconds, 0 … 2; 0 = the tray follows exactly)."""
+    control_rate_hz: float = 15.0
+    """Rate of the auto-player's commands (Hz; the camera's 15 frames/s by default)."""
+    tray_rate_hz: float = 120.0
+    """Rate at which the ideal tray's pose is updated and sent to the engine (Hz)."""
+    time_limit_s: float | None = None
+    """Give up after this much simulation time (seconds); None = `time_limit_for(path length)`."""
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.lag <= 2:
+            raise GameError(f"lag must be in [0, 2] seconds, got {self.lag!r}")
+        if not 1 <= self.control_rate_hz <= self.tray_rate_hz:
+            raise GameError(
+                f"control_rate_hz must be in [1, tray_rate_hz={self.tray_rate_hz}] Hz, got {self.control_rate_hz!r}"
+            )
+        if not self.tray_rate_hz <= 1000:
+            raise GameError(f"tray_rate_hz must be ≤ 1000 Hz, got {self.tray_rate_hz!r}")
+        if self.time_limit_s is not None and not self.time_limit_s > 0:
+            raise GameError(f"time_limit_s must be > 0 seconds, got {self.time_limit_s!r}")
+
+
+def time_limit_for(path_cells: int) -> float:
+    """The default time limit (seconds) for a route of `path_cells` moves: 10 s + 1.5 s per cell."""
+    return 10.0 + 1.5 * path_cells
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SolveResult:
+    """The outcome of one game-only run."""
+
+    level: str
+    """The level's name."""
+    solved: bool
+    """The ball reached a goal within the time limit."""
+    sim_time_s: float
+    """Simulation time played (seconds): the solve time if solved."""
+    wall_time_s: float
+    """Wall-clock time the run took (seconds)."""
+    falls: int
+    """Falls into holes."""
+    path_cells: int
+    """Length of the planned route from the start (cells)."""
+    time_limit_s: float
+    """The time limit that applied (seconds)."""
+    max_tilt_rad: float
+    """Largest tray tilt reached about either axis (radians)."""
+
+    def as_dict(self) -> dict:
+        """Plain JSON-ready numbers."""
+        return {
+            "level": self.level,
+            "solved": self.solved,
+            "sim_time_s": round(self.sim_time_s, 4),
+            "wall_time_s": round(self.wall_time_s, 4),
+            "falls": self.falls,
+            "path_cells": self.path_cells,
+            "time_limit_s": round(self.time_limit_s, 3),
+            "max_tilt_deg": round(float(np.degrees(self.max_tilt_rad)), 2),
+        }
+
+
+def solve_level(
+    level: LevelSpec,
+    config: SolveConfig | None = None,
+    *,
+    player: PlayerConfig | None = None,
+    physics: PhysicsConfig | None = None,
+) -> SolveResult:
+    """Play `level` with the auto-player on an ideal lagging tray until solved or the time limit."""
+    config = SolveConfig() if config is None else config
+    wall0 = time.perf_counter()
+    engine = GameEngine(level, physics)
+    auto = AutoPlayer(level, player)
+    limit = config.time_limit_s if config.time_limit_s is not None else time_limit_for(auto.path_length())
+    h = 1.0 / config.tray_rate_hz
+    per_command = max(1, round(config.tray_rate_hz / config.control_rate_hz))
+    alpha = 1.0 if config.lag == 0 else 1.0 - float(np.exp(-h / config.lag))
+    tilt = np.zeros(2)
+    command = np.zeros(2)
+    max_tilt = 0.0
+    state = engine.state()
+    falls_seen = 0
+    k = 0
+    engine.set_tray_pose(0.0, tilted_pose(Tilt(0.0, 0.0)))
+    while state.status != "won" and engine.time < limit:
+        if k % per_command == 0:
+            if state.falls != falls_seen:
+                falls_seen = state.falls
+                auto.reset()
+            command = np.array(auto.command(state.ball_m, state.ball_v_m))
+        tilt += alpha * (command - tilt)
+        max_tilt = max(max_tilt, float(np.max(np.abs(tilt))))
+        engine.set_tray_pose(engine.time, tilted_pose(Tilt(*tilt)))
+        state = engine.step(h)
+        k += 1
+    return SolveResult(
+        level=level.name,
+        solved=state.status == "won",
+        sim_time_s=state.elapsed,
+        wall_time_s=time.perf_counter() - wall0,
+        falls=state.falls,
+        path_cells=auto.path_length(),
+        time_limit_s=limit,
+        max_tilt_rad=max_tilt,
+    )
