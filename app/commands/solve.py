@@ -1,0 +1,77 @@
+"""`romeo-maze solve`: play a maze level with the auto-player.
+
+`--game-only` plays it on an ideal tray (its tilt follows the player's command through a
+first-order lag, no robot) and reports whether it was solved, the simulation and wall times and
+the falls. `--maze FILE` plays a level file (or a shipped level by name, e.g. `first_steps`);
+`--seed N` plays a generated level instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from app.errors import UsageError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("solve", help="play a maze level with the auto-player (--game-only: no robot)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--maze", metavar="FILE", help="level file (.toml), or the name of a shipped level")
+    which.add_argument("--seed", type=int, metavar="N", help="play the level generated from seed N")
+    p.add_argument("--game-only", action="store_true", help="ideal tray with a first-order lag, no robot")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--lag", type=float, default=0.3, metavar="S", help="tray lag time constant (s, default 0.3)")
+    p.add_argument("--tilt-limit", type=float, default=None, metavar="RAD", help="largest tilt per axis (rad)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="give up after S simulated seconds")
+    gen = p.add_argument_group("generated levels (with --seed)")
+    gen.add_argument("--rows", type=int, default=4, help="rooms along the tray's depth (default 4)")
+    gen.add_argument("--cols", type=int, default=6, help="rooms along the tray's width (default 6)")
+    gen.add_argument("--loops", type=int, default=2, help="extra openings making cycles (default 2)")
+    gen.add_argument("--holes", type=int, default=2, help="holes (default 2)")
+    p.set_defaults(run=run)
+
+
+def resolve_level_path(maze: str) -> Path:
+    """The level file for `maze`: a path, or the name of a shipped level in assets/levels/."""
+    from assets import ASSETS_DIR
+
+    path = Path(maze)
+    if path.exists():
+        return path
+    shipped = ASSETS_DIR / "levels" / f"{maze.removesuffix('.toml')}.toml"
+    if shipped.exists() and path.parent == Path("."):
+        return shipped
+    names = sorted(p.stem for p in (ASSETS_DIR / "levels").glob("*.toml"))
+    raise UsageError(f"no level file {maze!r}; give a path or a shipped level: {', '.join(names)}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from game.autoplayer import PlayerConfig
+    from game.errors import GameError
+    from game.generator import generate_level
+    from game.level import load_level
+    from game.solve import SolveConfig, solve_level
+
+    if not args.game_only:
+        raise UsageError("the robot run is not available yet; use --game-only")
+    if args.maze is None and args.seed is None:
+        raise UsageError("give a level: --maze FILE or --seed N")
+    if args.maze is not None:
+        level = load_level(resolve_level_path(args.maze))
+    else:
+        level = generate_level(args.seed, rows=args.rows, cols=args.cols, loops=args.loops, holes=args.holes)
+    try:
+        player = PlayerConfig() if args.tilt_limit is None else PlayerConfig(tilt_limit=args.tilt_limit)
+        config = SolveConfig(lag=args.lag, time_limit_s=args.time_limit)
+    except GameError as exc:  # a bad option value
+        raise UsageError(str(exc)) from None
+    result = solve_level(level, config, player=player)
+    out = result.as_dict()
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key, value in out.items():
+            print(f"{key:<13} {value}")
+    return 0 if result.solved else 1
