@@ -1,0 +1,20 @@
+"""The value every visual feature returns: its error and interaction matrix."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Feature(NamedTuple):
+    """A visual feature's error e = s - s* (k,) and its interaction matrix L (k, 6).
+
+    L maps the twist (v, ω) of the controlled frame, expressed in that frame, to ė = L @ (v, ω).
+    Read it as `e, L = pose_error(cdMc)`; select rows by index (`Feature(e[:3], L[:3])`).
+    """
+
+    e: np.ndarray
+    """Error s - s* (k,)."""
+    L: np.ndarray
+    """Interaction matrix (k, 6): ė = L @ (v, ω)."""

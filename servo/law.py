@@ -1,0 +1,179 @@
+"""The control law q̇ = -λ J⁺ e, its pseudo-inverse, and the continuity term that starts it smoothly.
+
+Eq. (1)-(2) of [Claudio16], [Chaumette06] eq. (3): for a task of error e (k,) and Jacobian J
+(k, n), ė = J q̇ + ∂e/∂t, the law imposing ė = -λ e is
+
+    q̇ = -λ(‖J⁺e‖∞) · J⁺ e  -  J⁺ ∂e/∂t  [+ λ · J⁺e(0) · exp(-μ (t - t0))]
+
+with J⁺ the Moore-Penrose pseudo-inverse (singular values below 1e-6·σ_max dropped, as ViSP),
+λ a `servo.gain` callable, ∂e/∂t an optional feed-forward of a known motion of the target, and
+the bracket the continuity term of [Mansard07] (ViSP's `computeControlLaw(t)`): it cancels the
+velocity jump when a task starts, q̇(t0) = 0, and fades with rate μ (1/s, typically 4).
+
+>>> import numpy as np
+>>> from servo.gain import ConstantGain
+>>> control_law(np.eye(2), np.array([0.2, -0.1]), ConstantGain(0.5)).tolist()
+[-0.1, 0.05]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from servo.errors import ServoError
+from servo.gain import Gain
+from servo.geometry import check_array
+
+#: Singular values below SV_THRESHOLD · σ_max are treated as zero by `pseudo_inverse`.
+SV_THRESHOLD = 1e-6
+# The eigen-decomposition of J Jᵀ (fast path) is used when every kept eigenvalue λ_i = σ_i² is at
+# least this fraction of λ_max, so that the squared condition number costs < 1e-8 of accuracy;
+# otherwise the SVD of J is taken.
+_EIG_CONDITION = 1e-8
+
+
+def pseudo_inverse(J: object, *, threshold: float = SV_THRESHOLD) -> np.ndarray:
+    """J⁺ (n, k) of J (k, n): the Moore-Penrose pseudo-inverse, singular values σ_i < threshold·σ_max dropped.
+
+    Equal to `np.linalg.pinv(J, rcond=threshold)`, about twice as fast for the small matrices of
+    visual servoing (eigen-decomposition of J Jᵀ when well conditioned, SVD otherwise).
+    """
+    J = check_array(J, (None, None), "J")
+    if J.size == 0:
+        raise ServoError(f"J must not be empty, got shape {J.shape}")
+    if not (0.0 < threshold < 1.0):
+        raise ServoError(f"threshold must be in (0, 1), got {threshold!r}")
+    return _pinv(J, threshold)
+
+
+def _pinv(J: np.ndarray, threshold: float = SV_THRESHOLD) -> np.ndarray:
+    """`pseudo_inverse` without the checks (J a finite float (k, n) array)."""
+    k, n = J.shape
+    wide = k <= n
+    A = J @ J.T if wide else J.T @ J
+    w, U = np.linalg.eigh(A)  # ascending eigenvalues σ_i²
+    w_max = w[-1]
+    if not w_max > 0.0:
+        return np.zeros((n, k))
+    keep = w > (threshold * threshold) * w_max
+    if w[keep][0] < _EIG_CONDITION * w_max:
+        return _pinv_svd(J, threshold)
+    inv = np.where(keep, 1.0 / np.where(keep, w, 1.0), 0.0)
+    if wide:
+        return J.T @ ((U * inv) @ U.T)
+    return ((U * inv) @ U.T) @ J.T
+
+
+def _pinv_svd(J: np.ndarray, threshold: float) -> np.ndarray:
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    keep = s > threshold * s[0]
+    s_inv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
+    return (Vt.T * s_inv) @ U.T
+
+
+class ContinuityTerm:
+    """The continuity term λ · J⁺e(0) · exp(-μ (t - t0)) of the law, with its state.
+
+    [Mansard07], ViSP's `vpServo::computeControlLaw(t)`: the first call after construction or
+    `reset()` records J⁺e(0) and the start time t0; every call returns the term to add to
+    -λ J⁺e, so that the commanded velocity starts at 0 and the exponential decay of e takes over
+    with rate μ. Call `reset()` when the task changes (a new target, a new phase).
+
+    >>> import numpy as np
+    >>> term = ContinuityTerm(mu=4.0)
+    >>> term(np.array([1.0]), 0.5, t=10.0).tolist(), term(np.array([0.3]), 0.5, t=10.25).round(4).tolist()
+    ([0.5], [0.1839])
+    """
+
+    __slots__ = ("mu", "_J_pinv_e_0", "_t0")
+
+    def __init__(self, mu: float = 4.0) -> None:
+        """mu: decay rate μ > 0 (1/s); typical 4: the term is 2 % of its start after 1 s."""
+        if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu > 0):
+            raise ServoError(f"mu must be a finite number > 0 (1/s), got {mu!r}")
+        self.mu = float(mu)
+        self._J_pinv_e_0: np.ndarray | None = None
+        self._t0 = 0.0
+
+    def reset(self) -> None:
+        """Forget J⁺e(0) and t0: the next call starts the task again."""
+        self._J_pinv_e_0 = None
+
+    @property
+    def started(self) -> bool:
+        """Whether J⁺e(0) has been recorded since the last `reset()`."""
+        return self._J_pinv_e_0 is not None
+
+    @property
+    def t0(self) -> float | None:
+        """Start time t0 (s), or None before the first call."""
+        return self._t0 if self._J_pinv_e_0 is not None else None
+
+    def __call__(self, J_pinv_e: np.ndarray, lam: float, t: float) -> np.ndarray:
+        """The term λ · J⁺e(0) · exp(-μ (t - t0)) (n,), recording J⁺e(0) = `J_pinv_e` and t0 = t at the first call.
+
+        J_pinv_e: J⁺e (n,) of this iteration; lam: this iteration's gain λ; t: time (s), not before t0.
+        """
+        t = float(t)
+        if not math.isfinite(t):
+            raise ServoError(f"t must be a finite time (s), got {t!r}")
+        if self._J_pinv_e_0 is None:
+            self._J_pinv_e_0 = np.array(J_pinv_e, dtype=float)
+            self._t0 = t
+            return lam * self._J_pinv_e_0
+        if self._J_pinv_e_0.shape != np.shape(J_pinv_e):
+            raise ServoError(
+                f"the task changed size ({self._J_pinv_e_0.shape} → {np.shape(J_pinv_e)}) without reset()"
+            )
+        dt = t - self._t0
+        if dt < 0:
+            raise ServoError(f"t = {t} is before the task's start t0 = {self._t0}")
+        return (lam * math.exp(-self.mu * dt)) * self._J_pinv_e_0
+
+
+def control_law(
+    J: object,
+    e: object,
+    gain: Gain,
+    *,
+    de_dt: object | None = None,
+    continuity: ContinuityTerm | None = None,
+    t: float | None = None,
+) -> np.ndarray:
+    """q̇ (n,) = -λ(‖J⁺e‖∞)·J⁺e - J⁺·∂e/∂t [+ λ·J⁺e(0)·exp(-μ(t - t0))], eq. (2) of [Claudio16].
+
+    J: task Jacobian (k, n), ė = J q̇ + ∂e/∂t; e: task error (k,); gain: λ(x) (`servo.gain`);
+    de_dt: optional ∂e/∂t (k,), the error's rate due to a known motion of the target
+    (feed-forward); continuity with t (s): add the continuity term (see `ContinuityTerm`).
+    """
+    J = check_array(J, (None, None), "J")
+    e = check_array(e, (J.shape[0],), "e")
+    if J.size == 0:
+        raise ServoError(f"J must not be empty, got shape {J.shape}")
+    if de_dt is not None:
+        de_dt = check_array(de_dt, (J.shape[0],), "de_dt")
+    if continuity is not None and t is None:
+        raise ServoError("the continuity term needs the time t (s)")
+    return _control_law(J, _pinv(J), e, gain, de_dt, continuity, t)[0]
+
+
+def _control_law(
+    J: np.ndarray,
+    J_pinv: np.ndarray,
+    e: np.ndarray,
+    gain: Gain,
+    de_dt: np.ndarray | None,
+    continuity: ContinuityTerm | None,
+    t: float | None,
+) -> tuple[np.ndarray, float]:
+    """(q̇, λ) of `control_law`, unchecked, given J⁺."""
+    J_pinv_e = J_pinv @ e
+    lam = float(gain(float(np.abs(J_pinv_e).max())))
+    q_dot = -lam * J_pinv_e
+    if de_dt is not None:
+        q_dot -= J_pinv @ de_dt
+    if continuity is not None:
+        q_dot += continuity(J_pinv_e, lam, t)  # type: ignore[arg-type]
+    return q_dot, lam

@@ -1,0 +1,181 @@
+"""Redundancy: the large projection operator and the joint-limit-avoidance secondary task.
+
+A task of k < n constraints leaves n - k joint motions free; a secondary task q̇2 projected by
+an operator P does not disturb the primary one. [Marey10]:
+
+- `large_projection_operator` (eq. (3)-(4) of [Claudio16]): far from convergence only the norm
+  ‖e‖ needs to decrease, a single constraint, which frees n - 1 motions; P blends from the
+  projector of ‖e‖ to the classical I - J⁺J as e → 0.
+- `joint_limit_avoidance`: the secondary task of [Marey10] (IROS), in the corrected form of
+  ViSP ≥ 3.6, that brakes and reverses joints approaching their limits.
+
+The total command is q̇ = q̇1 + q̇2, q̇1 the primary task's (`servo.law.control_law`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from servo.errors import ServoError
+from servo.geometry import check_array
+from servo.law import _pinv
+
+
+def projection_sigmoid(norm_e: float, e0: float = 0.1, e1: float = 0.7) -> float:
+    """σ(‖e‖) ∈ [0, 1], eq. (4) of [Claudio16]: 0 below e0, 1 above e1, between them
+    1 / (1 + exp(-12 (‖e‖ - e0)/(e1 - e0) + 6)).
+
+    >>> projection_sigmoid(0.05), round(projection_sigmoid(0.4), 9), projection_sigmoid(2.0)
+    (0.0, 0.5, 1.0)
+    """
+    if norm_e <= e0:
+        return 0.0
+    if norm_e >= e1:
+        return 1.0
+    return 1.0 / (1.0 + math.exp(-12.0 * (norm_e - e0) / (e1 - e0) + 6.0))
+
+
+def large_projection_operator(
+    J: object, e: object, e0: float = 0.1, e1: float = 0.7, *, J_pinv: object | None = None
+) -> np.ndarray:
+    """P (n, n), the large projection operator of [Marey10], eq. (3)-(4) of [Claudio16].
+
+    P = σ·(I - Jᵀe eᵀJ / (eᵀJJᵀe)) + (1 - σ)·(I - J⁺J), σ = `projection_sigmoid`(‖e‖, e0, e1).
+
+    J: task Jacobian (k, n); e: task error (k,); e0 < e1: the ‖e‖ band over which P goes from
+    I - J⁺J (e small: the full task is kept) to the projector of the norm (e large: only ‖e‖
+    must decrease; typical e0 = 0.1, e1 = 0.7 in the units of e); J_pinv: J⁺ (n, k) if already
+    computed. Where Jᵀe = 0 the norm's projector is I.
+    """
+    J = check_array(J, (None, None), "J")
+    e = check_array(e, (J.shape[0],), "e")
+    if not (math.isfinite(e0) and math.isfinite(e1) and 0.0 <= e0 < e1):
+        raise ServoError(f"need 0 ≤ e0 < e1, got e0={e0!r}, e1={e1!r}")
+    if J_pinv is not None:
+        J_pinv = check_array(J_pinv, (J.shape[1], J.shape[0]), "J_pinv")
+    return _large_projection_operator(J, e, e0, e1, J_pinv)
+
+
+def _large_projection_operator(
+    J: np.ndarray, e: np.ndarray, e0: float, e1: float, J_pinv: np.ndarray | None
+) -> np.ndarray:
+    n = J.shape[1]
+    sigma = projection_sigmoid(float(math.sqrt(e @ e)), e0, e1)
+    P = np.eye(n)
+    if sigma < 1.0:
+        if J_pinv is None:
+            J_pinv = _pinv(J)
+        P -= (1.0 - sigma) * (J_pinv @ J)
+    if sigma > 0.0:
+        g = J.T @ e
+        gg = float(g @ g)
+        if gg > 1e-24:
+            P -= (sigma / gg) * np.outer(g, g)
+    return P
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class JointLimits:
+    """Joint limits and the thresholds of `joint_limit_avoidance`, [Marey10] (IROS) eq. (21)-(26).
+
+    With Δ = q_max - q_min, joint i is watched past q_l0 (q_min + ρΔ, q_max - ρΔ) and pushed
+    back at full strength past q_l1 = q_l0 ∓ ρ·ρ1·Δ.
+    """
+
+    q_min: np.ndarray
+    """Lower joint limits (n,) (rad or m)."""
+    q_max: np.ndarray
+    """Upper joint limits (n,), q_max > q_min."""
+    rho: float = 0.1
+    """ρ ∈ (0, 0.5): fraction of the range, at each end, where avoidance starts; typical 0.1."""
+    rho1: float = 0.3
+    """ρ1 ∈ (0, 1): fraction of that band where the avoidance reaches full strength; typical 0.3."""
+    lambda_tune: float = 0.7
+    """λ_tune ∈ [0, 1]: how much the avoidance exceeds the primary motion it cancels; typical 0.7."""
+    _bounds: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        q_min = check_array(self.q_min, (None,), "q_min")
+        q_max = check_array(self.q_max, (q_min.shape[0],), "q_max")
+        if not np.all(q_max > q_min):
+            bad = int(np.argmin(q_max - q_min))
+            raise ServoError(f"need q_max > q_min for every joint, got q_min[{bad}]={q_min[bad]} ≥ q_max[{bad}]={q_max[bad]}")
+        if not (0.0 < self.rho < 0.5):
+            raise ServoError(f"rho must be in (0, 0.5), got {self.rho!r}")
+        if not (0.0 < self.rho1 < 1.0):
+            raise ServoError(f"rho1 must be in (0, 1), got {self.rho1!r}")
+        if not (0.0 <= self.lambda_tune <= 1.0):
+            raise ServoError(f"lambda_tune must be in [0, 1], got {self.lambda_tune!r}")
+        q_min.setflags(write=False)
+        q_max.setflags(write=False)
+        object.__setattr__(self, "q_min", q_min)
+        object.__setattr__(self, "q_max", q_max)
+        span = q_max - q_min
+        l0_min = q_min + self.rho * span
+        l0_max = q_max - self.rho * span
+        l1_min = l0_min - self.rho * self.rho1 * span
+        l1_max = l0_max + self.rho * self.rho1 * span
+        object.__setattr__(
+            self, "_bounds", tuple(zip(l0_min.tolist(), l0_max.tolist(), l1_min.tolist(), l1_max.tolist()))
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.q_min.shape[0]
+
+
+def joint_limit_avoidance(
+    q: object,
+    q_dot: object,
+    q_min: object,
+    q_max: object,
+    P: object,
+    rho: float = 0.1,
+    rho1: float = 0.3,
+    lambda_tune: float = 0.7,
+) -> np.ndarray:
+    """q̇2 (n,), the joint-limit-avoidance secondary task of [Marey10] (IROS), corrected as in ViSP ≥ 3.6.
+
+    With Δ = q_max - q_min, q_l0 = q_min + ρΔ / q_max - ρΔ, q_l1 = q_l0 ∓ ρ·ρ1·Δ: for each joint i
+    past q_l0, g_i = ±1 (the i-th unit vector, signed towards the limit), (Pg)_i = P[i, i]·g_i,
+    b = |q̇_i| / |(P g_i)_i| (1 where that is ~0), and
+
+        beyond q_l1:        q̇2 += -(1 + λ_tune) · b · P g_i
+        between l0 and l1:  q̇2 += -λ_l · (1 + λ_tune) · min(b, 1) · P g_i,
+                            λ_l = 1 / (1 + exp(-12 (q_i - q_l0)/(q_l1 - q_l0) + 6))
+
+    q, q_min, q_max (n,); q_dot (n,) the primary task's command q̇1; P (n, n) its projection
+    operator (I - J⁺J or `large_projection_operator`). Add the result to q̇1.
+    """
+    limits = JointLimits(q_min=q_min, q_max=q_max, rho=rho, rho1=rho1, lambda_tune=lambda_tune)
+    n = limits.n
+    q = check_array(q, (n,), "q")
+    q_dot = check_array(q_dot, (n,), "q_dot")
+    P = check_array(P, (n, n), "P")
+    return _joint_limit_avoidance(q, q_dot, P, limits)
+
+
+def _joint_limit_avoidance(q: np.ndarray, q_dot: np.ndarray, P: np.ndarray, limits: JointLimits) -> np.ndarray:
+    """`joint_limit_avoidance` with precomputed thresholds, unchecked."""
+    q2 = np.zeros(q.shape[0])
+    k = 1.0 + limits.lambda_tune
+    for i, (qi, (l0_min, l0_max, l1_min, l1_max)) in enumerate(zip(q.tolist(), limits._bounds)):
+        if l0_min <= qi <= l0_max:
+            continue
+        if qi > l0_max:
+            g, l0, l1 = 1.0, l0_max, l1_max
+        else:
+            g, l0, l1 = -1.0, l0_min, l1_min
+        P_ii = abs(float(P[i, i]))
+        b = abs(float(q_dot[i])) / P_ii if P_ii > 1e-9 else 1.0
+        if (qi - l1) * g >= 0.0:  # beyond q_l1
+            c = k * b
+        else:
+            lam_l = 1.0 / (1.0 + math.exp(-12.0 * (qi - l0) / (l1 - l0) + 6.0))
+            c = lam_l * k * min(b, 1.0)
+        q2 -= (c * g) * P[:, i]
+    return q2

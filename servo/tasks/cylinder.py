@@ -1,0 +1,52 @@
+"""The 5-DOF task of an object with an axis of revolution, eq. (11)-(12) of [Claudio16].
+
+Like `servo.tasks.pbvs`, with the cylinder feature: the hand (or grasped object) frame h has its
+z axis along the revolution axis; the rotation about it is left free (rank-5 Jacobian, the 6th
+row is zero and e[5] = 0), which the redundancy uses for the secondary tasks.
+
+    e, L = cylinder_error(hdMh);  J = L · hVw · wJw   (6, n), rank ≤ 5
+"""
+
+from __future__ import annotations
+
+from servo.features.cylinder import cylinder_error
+from servo.gain import Gain
+from servo.geometry import as_homogeneous, check_array
+from servo.law import ContinuityTerm
+from servo.redundancy import JointLimits
+from servo.tasks.task import Command, Task, _task_velocity, task_velocity
+
+
+def cylinder_task(hdMh: object, hVw: object, wJw: object, *, check: bool = True) -> Task:
+    """Task(e (6,), J = L·hVw·wJw (6, n), rank ≤ 5) of the cylinder feature of hdMh, eq. (11)-(12).
+
+    Arguments as in `servo.tasks.pbvs.pbvs_task`.
+    """
+    if check:
+        hdMh = as_homogeneous(hdMh, "hdMh")
+        hVw = check_array(hVw, (6, 6), "hVw")
+        wJw = check_array(wJw, (6, None), "wJw")
+    e, L = cylinder_error(hdMh, check=False)
+    return Task(e, L @ (hVw @ wJw))
+
+
+def cylinder_velocity(
+    hdMh: object,
+    hVw: object,
+    wJw: object,
+    gain: Gain,
+    *,
+    q: object | None = None,
+    limits: JointLimits | None = None,
+    continuity: ContinuityTerm | None = None,
+    t: float | None = None,
+    e0: float = 0.1,
+    e1: float = 0.7,
+    check: bool = True,
+) -> Command:
+    """Joint velocities (`Command`) of the cylinder task, with LPO + joint-limit avoidance when
+    `q` and `limits` are given (see `servo.tasks.pbvs.arm_velocity`)."""
+    task = cylinder_task(hdMh, hVw, wJw, check=check)
+    if check:
+        return task_velocity(task, gain, q=q, limits=limits, continuity=continuity, t=t, e0=e0, e1=e1)
+    return _task_velocity(task.J, task.e, gain, q, limits, None, None, continuity, t, e0, e1)

@@ -1,0 +1,121 @@
+"""Dual-arm manipulation of one object held in both hands: the master/slave task, eq. (13)-(16) of [Claudio16].
+
+The object o is rigidly held by both hands, so it closes a kinematic loop: it belongs to both
+arm chains. Each arm i sees it through its constant grasp wMo_i = wMh_i · hMo_i (hMo_i calibrated
+once with hMo = cMh⁻¹·cMo), hence oVw_i = twist_transform(wMo_i⁻¹) (`object_twist_transform`)
+and the object twist (v, ω) of o in o that arm i would produce is
+
+    v_o = J_o,i · q̇_i,   J_o,i = oVw_i · wJw_i        (6, n_i), both expressed in o
+
+The master arm servoes the object: e, L = pose_error(odMo) (or `cylinder_error`),
+J = L · J_o,master, q̇_master = law + its secondary tasks (large projection operator + joint
+limits). The slave moves the object with the same twist, eq. (15)-(16):
+
+    q̇_slave = J_o,slave⁺ · J_o,master · q̇_master  +  q̇2_slave
+
+with q̇2_slave its joint-limit avoidance projected by I - J_o,slave⁺ J_o,slave: the slave's task is
+the equality "both hands move the object alike", so it keeps the classical projector (a norm
+projector would let the hands pull the object apart).
+"""
+
+from __future__ import annotations
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+
+from servo.errors import ServoError
+from servo.features.cylinder import cylinder_error
+from servo.features.pbvs import pose_error
+from servo.gain import Gain
+from servo.geometry import as_homogeneous, as_se3, check_array
+from servo.law import ContinuityTerm, _pinv
+from servo.redundancy import JointLimits, _joint_limit_avoidance
+from servo.tasks.task import _task_velocity
+
+
+class DualArmCommand(NamedTuple):
+    """One iteration of the master/slave task."""
+
+    q_dot_master: np.ndarray
+    """Master arm joint velocities (n_m,) (rad/s)."""
+    q_dot_slave: np.ndarray
+    """Slave arm joint velocities (n_s,) (rad/s)."""
+    v_o: np.ndarray
+    """The object twist (v, ω) of o in o (6,) the master commands and the slave follows."""
+    e: np.ndarray
+    """Task error (6,) of odMo."""
+    lam: float
+    """The gain λ used (1/s)."""
+
+
+def object_twist_transform(wMh: object, hMo: object) -> np.ndarray:
+    """oVw (6, 6) of an arm holding o: twist_transform((wMh·hMo)⁻¹), wMh the hand target on the
+    wrist and hMo the calibrated grasp (hMo = cMh⁻¹·cMo). J_o = oVw · wJw."""
+    wMo = as_se3(wMh, "wMh") * as_se3(hMo, "hMo")
+    return wMo.inverse().action
+
+
+def master_slave_velocities(
+    odMo: object,
+    oVw_master: object,
+    wJw_master: object,
+    oVw_slave: object,
+    wJw_slave: object,
+    gain: Gain,
+    *,
+    feature: Literal["pose", "cylinder"] = "pose",
+    q_master: object | None = None,
+    limits_master: JointLimits | None = None,
+    q_slave: object | None = None,
+    limits_slave: JointLimits | None = None,
+    continuity: ContinuityTerm | None = None,
+    t: float | None = None,
+    e0: float = 0.1,
+    e1: float = 0.7,
+    check: bool = True,
+) -> DualArmCommand:
+    """(q̇_master, q̇_slave, …) of the master/slave task, eq. (13)-(16) of [Claudio16].
+
+    odMo: the object seen from its desired pose (4×4 or `pin.SE3`); oVw_*: (6, 6) from each wrist
+    to the object (`object_twist_transform`); wJw_*: (6, n_*) wrist Jacobians in the wrist frames;
+    gain: λ(x); feature: "pose" (6 DOF) or "cylinder" (5 DOF, free about o's z);
+    q_*/limits_*: each arm's joint positions and limits for its joint-limit avoidance;
+    continuity/t: the master's smooth start; e0 < e1: the master's LPO band.
+    `check=False` skips all validation (fast path; arrays must be valid floats).
+    """
+    if feature not in ("pose", "cylinder"):
+        raise ServoError(f"feature must be 'pose' or 'cylinder', got {feature!r}")
+    if check:
+        odMo = as_homogeneous(odMo, "odMo")
+        oVw_master = check_array(oVw_master, (6, 6), "oVw_master")
+        oVw_slave = check_array(oVw_slave, (6, 6), "oVw_slave")
+        wJw_master = check_array(wJw_master, (6, None), "wJw_master")
+        wJw_slave = check_array(wJw_slave, (6, None), "wJw_slave")
+        n_m, n_s = wJw_master.shape[1], wJw_slave.shape[1]
+        for q, limits, n, side in ((q_master, limits_master, n_m, "master"), (q_slave, limits_slave, n_s, "slave")):
+            if limits is not None:
+                if q is None:
+                    raise ServoError(f"joint-limit avoidance of the {side} needs q_{side}")
+                check_array(q, (n,), f"q_{side}")
+                if limits.n != n:
+                    raise ServoError(f"limits_{side} are for {limits.n} joints, wJw_{side} has {n} columns")
+        if continuity is not None and t is None:
+            raise ServoError("the continuity term needs the time t (s)")
+        if not (0.0 <= e0 < e1):
+            raise ServoError(f"need 0 ≤ e0 < e1, got e0={e0!r}, e1={e1!r}")
+        if q_master is not None:
+            q_master = np.asarray(q_master, dtype=float)
+        if q_slave is not None:
+            q_slave = np.asarray(q_slave, dtype=float)
+    e, L = (pose_error if feature == "pose" else cylinder_error)(odMo, check=False)
+    J_o_master = oVw_master @ wJw_master
+    master = _task_velocity(L @ J_o_master, e, gain, q_master, limits_master, None, None, continuity, t, e0, e1)
+    v_o = J_o_master @ master.q_dot
+    J_o_slave = oVw_slave @ wJw_slave
+    J_o_slave_pinv = _pinv(J_o_slave)
+    q_dot_slave = J_o_slave_pinv @ v_o
+    if limits_slave is not None:
+        P = np.eye(J_o_slave.shape[1]) - J_o_slave_pinv @ J_o_slave
+        q_dot_slave = q_dot_slave + _joint_limit_avoidance(q_slave, q_dot_slave, P, limits_slave)  # type: ignore[arg-type]
+    return DualArmCommand(master.q_dot, q_dot_slave, v_o, e, master.lam)

@@ -1,0 +1,92 @@
+"""Gaze control: IBVS of one image point with the head, eq. (17)-(18) of [Claudio16].
+
+The head chain (neck, head, eyes; q_gaze) carries the camera c. The feature is the image point
+(x, y) (normalised coordinates) of the tracked target's centre, driven to (x_d, y_d) (typically
+the image centre):
+
+    e = (x - x_d, y - y_d),  J = L_x · cVe · eJe        (2, n)
+
+with L_x the point's interaction matrix (eq. (19)), eJe the Jacobian of the head chain's last
+frame e in e (pinocchio `LOCAL`), cVe = twist_transform(cMe). When the target moves (a hand
+being servoed) with the twist V (6,) expressed in c, the point moves by ∂e/∂t = -L_x · V, and
+the feed-forward cancels it, eq. (18):
+
+    q̇_gaze = -λ J⁺ e - J⁺ ∂e/∂t = -λ J⁺ e + J⁺ L_x V
+
+`target_twist_in_camera` gives V from the arm's command: V = cVh · hVw · wJw · q̇_arm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from servo.features.point import _check_point, _point_interaction
+from servo.gain import Gain
+from servo.geometry import as_se3, check_array
+from servo.law import ContinuityTerm
+from servo.redundancy import JointLimits
+from servo.tasks.task import Command, Task, _task_velocity, task_velocity
+
+
+def gaze_task(x: float, y: float, Z: float, x_d: float, y_d: float, cVe: object, eJe: object, *, check: bool = True) -> Task:
+    """Task(e = (x - x_d, y - y_d) (2,), J = L_x·cVe·eJe (2, n)) of the gaze, eq. (17).
+
+    (x, y): current normalised image point, Z > 0 its depth (m); (x_d, y_d): desired point;
+    cVe (6, 6): camera from the head chain's last frame; eJe (6, n): that frame's Jacobian in itself.
+    """
+    if check:
+        x, y, Z = _check_point(x, y, Z)
+        x_d, y_d, _ = _check_point(x_d, y_d, 1.0)
+        cVe = check_array(cVe, (6, 6), "cVe")
+        eJe = check_array(eJe, (6, None), "eJe")
+    L_x = _point_interaction(x, y, Z)
+    return Task(np.array([x - x_d, y - y_d]), L_x @ (cVe @ eJe))
+
+
+def target_twist_in_camera(cMh: object, hVw: object, wJw: object, q_dot_arm: object) -> np.ndarray:
+    """V (6,): the twist of the target h, moved by its arm at q̇_arm, expressed in the camera c.
+
+    V = cVh · hVw · wJw · q̇_arm, cMh the target's pose in c (4×4 or `pin.SE3`), hVw (6, 6),
+    wJw (6, n) the arm's wrist Jacobian in the wrist frame, q̇_arm (n,).
+    """
+    cVh = as_se3(cMh, "cMh").action
+    hVw = check_array(hVw, (6, 6), "hVw")
+    wJw = check_array(wJw, (6, None), "wJw")
+    q_dot_arm = check_array(q_dot_arm, (wJw.shape[1],), "q_dot_arm")
+    return cVh @ (hVw @ (wJw @ q_dot_arm))
+
+
+def gaze_velocity(
+    x: float,
+    y: float,
+    Z: float,
+    x_d: float,
+    y_d: float,
+    cVe: object,
+    eJe: object,
+    gain: Gain,
+    *,
+    v_target_c: object | None = None,
+    q: object | None = None,
+    limits: JointLimits | None = None,
+    continuity: ContinuityTerm | None = None,
+    t: float | None = None,
+    e0: float = 0.05,
+    e1: float = 0.3,
+    check: bool = True,
+) -> Command:
+    """q̇_gaze (`Command`) of the gaze IBVS, eq. (17)-(18), with the feed-forward of a moving target.
+
+    Arguments as in `gaze_task`; v_target_c (6,): the target's twist expressed in c
+    (`target_twist_in_camera`), None for a static target; q/limits: joint-limit avoidance of the
+    head chain; e0 < e1: the LPO band in normalised image units (typ. 0.05-0.3).
+    """
+    task = gaze_task(x, y, Z, x_d, y_d, cVe, eJe, check=check)
+    de_dt = None
+    if v_target_c is not None:
+        if check:
+            v_target_c = check_array(v_target_c, (6,), "v_target_c")
+        de_dt = -(_point_interaction(x, y, Z) @ v_target_c)
+    if check:
+        return task_velocity(task, gain, q=q, limits=limits, de_dt=de_dt, continuity=continuity, t=t, e0=e0, e1=e1)
+    return _task_velocity(task.J, task.e, gain, q, limits, None, de_dt, continuity, t, e0, e1)

@@ -1,0 +1,109 @@
+"""A task (e, J) and the redundant solver shared by every task: primary law + secondary tasks.
+
+    q̇1 = -λ(‖J⁺e‖∞)·J⁺e - J⁺·∂e/∂t [+ continuity]          (`servo.law`)
+    P  = large_projection_operator(J, e, e0, e1)            (`servo.redundancy`)
+    q̇2 = joint_limit_avoidance(q, q̇1, P, limits) + P·q̇_extra
+    q̇  = q̇1 + q̇2
+
+J⁺ is computed once per iteration and shared by the law and P.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from servo.errors import ServoError
+from servo.gain import Gain
+from servo.geometry import check_array
+from servo.law import ContinuityTerm, _control_law, _pinv
+from servo.redundancy import JointLimits, _joint_limit_avoidance, _large_projection_operator
+
+
+class Task(NamedTuple):
+    """A task's error e (k,) and Jacobian J (k, n): ė = J q̇ (+ ∂e/∂t)."""
+
+    e: np.ndarray
+    """Task error (k,)."""
+    J: np.ndarray
+    """Task Jacobian (k, n), joint velocities to error rate."""
+
+
+class Command(NamedTuple):
+    """One iteration's joint velocities and what made them."""
+
+    q_dot: np.ndarray
+    """Joint velocities to send, q̇1 + q̇2 (n,) (rad/s)."""
+    q_dot_primary: np.ndarray
+    """q̇1 (n,): the primary task's law."""
+    q_dot_secondary: np.ndarray
+    """q̇2 (n,): the projected secondary tasks (zeros when there are none)."""
+    e: np.ndarray
+    """The task error (k,) of this iteration."""
+    lam: float
+    """The gain λ used (1/s)."""
+
+
+def task_velocity(
+    task: Task,
+    gain: Gain,
+    *,
+    q: object | None = None,
+    limits: JointLimits | None = None,
+    q_dot_extra: object | None = None,
+    de_dt: object | None = None,
+    continuity: ContinuityTerm | None = None,
+    t: float | None = None,
+    e0: float = 0.1,
+    e1: float = 0.7,
+) -> Command:
+    """Joint velocities of `task` with its secondary tasks projected by the large projection operator.
+
+    task: Task(e (k,), J (k, n)); gain: λ(x); q (n,) with limits: add the joint-limit avoidance;
+    q_dot_extra (n,): any other desired joint motion, projected (P·q̇_extra); de_dt (k,):
+    feed-forward ∂e/∂t; continuity with t (s): smooth start; e0 < e1: LPO band (units of e).
+    """
+    e, J = task
+    J = check_array(J, (None, None), "J")
+    e = check_array(e, (J.shape[0],), "e")
+    n = J.shape[1]
+    if de_dt is not None:
+        de_dt = check_array(de_dt, (J.shape[0],), "de_dt")
+    if q_dot_extra is not None:
+        q_dot_extra = check_array(q_dot_extra, (n,), "q_dot_extra")
+    if limits is not None:
+        if q is None:
+            raise ServoError("joint-limit avoidance needs the joint positions q")
+        q = check_array(q, (n,), "q")
+        if limits.n != n:
+            raise ServoError(f"limits are for {limits.n} joints, the task Jacobian has {n} columns")
+    if continuity is not None and t is None:
+        raise ServoError("the continuity term needs the time t (s)")
+    if not (0.0 <= e0 < e1):
+        raise ServoError(f"need 0 ≤ e0 < e1, got e0={e0!r}, e1={e1!r}")
+    return _task_velocity(J, e, gain, q, limits, q_dot_extra, de_dt, continuity, t, e0, e1)
+
+
+def _task_velocity(
+    J: np.ndarray,
+    e: np.ndarray,
+    gain: Gain,
+    q: np.ndarray | None,
+    limits: JointLimits | None,
+    q_dot_extra: np.ndarray | None,
+    de_dt: np.ndarray | None,
+    continuity: ContinuityTerm | None,
+    t: float | None,
+    e0: float,
+    e1: float,
+) -> Command:
+    J_pinv = _pinv(J)
+    q_dot_1, lam = _control_law(J, J_pinv, e, gain, de_dt, continuity, t)
+    if limits is None and q_dot_extra is None:
+        return Command(q_dot_1, q_dot_1, np.zeros_like(q_dot_1), e, lam)
+    P = _large_projection_operator(J, e, e0, e1, J_pinv)
+    q_dot_2 = _joint_limit_avoidance(q, q_dot_1, P, limits) if limits is not None else np.zeros_like(q_dot_1)
+    if q_dot_extra is not None:
+        q_dot_2 += P @ q_dot_extra
+    return Command(q_dot_1 + q_dot_2, q_dot_1, q_dot_2, e, lam)
