@@ -25,6 +25,7 @@ True
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -127,6 +128,10 @@ class CalibrationBias:
             raise ModelError(f"CalibrationBias.link_length_scale must be within {_SCALE_RANGE}, got {scale!r}")
         object.__setattr__(self, "link_length_scale", scale)
 
+    def __hash__(self) -> int:
+        return hash((self.d_focal_px, self.d_principal_px, self.cMe_error, tuple(self.wMh_error.items()),
+                     tuple(sorted(self.joint_offsets.items())), self.link_length_scale))
+
     @classmethod
     def none(cls) -> CalibrationBias:
         """No bias: the believed model is the true one."""
@@ -179,9 +184,17 @@ class CalibrationBias:
 
 
 def believed_model(bias: CalibrationBias) -> RomeoModel:
-    """The controller's model of Romeo under `bias` (the nominal model for `CalibrationBias.none()`)."""
+    """The controller's model of Romeo under `bias` (the nominal model for `CalibrationBias.none()`).
+
+    Models are immutable, so equal biases share one (cached) model.
+    """
     if not isinstance(bias, CalibrationBias):
         raise ModelError(f"bias must be a CalibrationBias, got {type(bias).__name__}")
+    return _believed_model(bias)
+
+
+@functools.lru_cache(maxsize=16)
+def _believed_model(bias: CalibrationBias) -> RomeoModel:
     return RomeoModel.build(romeo_urdf_text(bias.joint_origins()))
 
 

@@ -141,3 +141,10 @@ def test_extrinsic_error_accepts_an_se3():
     bias = CalibrationBias(cMe_error=delta)
     assert error_se3(bias.cMe_error).isApprox(delta, 1e-12)
     assert "CameraLeftEye_optical_joint" in romeo_urdf_text(bias.joint_origins())
+
+
+def test_equal_biases_are_equal_hashable_and_share_a_model():
+    a = CalibrationBias.paper().with_kinematic_errors(joint_offsets={"NeckYaw": 0.01})
+    b = CalibrationBias.paper().with_kinematic_errors(joint_offsets={"NeckYaw": 0.01})
+    assert a == b and hash(a) == hash(b) and a != CalibrationBias.paper()
+    assert believed_model(a) is believed_model(b)
