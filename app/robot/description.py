@@ -48,6 +48,8 @@ __all__ = [
     "joint_axis",
     "joint_origin",
     "mesh_root",
+    "cached_urdf_path",
+    "romeo_urdf_element",
     "romeo_urdf_path",
     "romeo_urdf_text",
     "source_urdf_path",
@@ -255,17 +257,31 @@ def joint_axis(name: str) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
+def romeo_urdf_element(joint_origins: Mapping[str, pin.SE3] | None = None) -> ET.Element:
+    """A fresh, modifiable `<robot>` element of `romeo_urdf_text(joint_origins)` (for further variants)."""
+    return ET.fromstring(romeo_urdf_text(joint_origins).split("\n", 2)[2])
+
+
 def romeo_urdf_path(joint_origins: Mapping[str, pin.SE3] | None = None) -> Path:
     """A file holding `romeo_urdf_text(joint_origins)`, for loaders that want a path (PyBullet).
 
-    The file is `<tempdir>/romeo-maze/romeo-<sha256[:16]>.urdf`, named by its content's hash,
-    written atomically (temp file + rename) and reused when present.
+    See `cached_urdf_path` for where and how it is written.
     """
-    text = romeo_urdf_text(joint_origins)
+    return cached_urdf_path(romeo_urdf_text(joint_origins))
+
+
+def cached_urdf_path(text: str, tag: str = "") -> Path:
+    """A file holding the URDF `text`: `<tempdir>/romeo-maze/romeo[-tag]-<sha256[:16]>.urdf`.
+
+    Named by its content's hash, written atomically (temp file + rename, safe across processes)
+    and reused when present with the same content.
+    """
+    if tag and not tag.replace("-", "").replace("_", "").isalnum():
+        raise ModelError(f"tag must be letters, digits, '-' or '_', got {tag!r}")
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / "romeo-maze"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"romeo-{digest}.urdf"
+    path = folder / (f"romeo-{tag}-{digest}.urdf" if tag else f"romeo-{digest}.urdf")
     if path.is_file() and path.read_text() == text:
         return path
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".romeo-", suffix=".urdf")
@@ -277,4 +293,3 @@ def romeo_urdf_path(joint_origins: Mapping[str, pin.SE3] | None = None) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
-

@@ -12,9 +12,11 @@ import pytest
 from app.robot.description import (
     OPTICAL_ROTATION,
     ModelError,
+    cached_urdf_path,
     joint_axis,
     joint_origin,
     mesh_root,
+    romeo_urdf_element,
     romeo_urdf_path,
     romeo_urdf_text,
     source_urdf_path,
@@ -74,6 +76,18 @@ def test_urdf_path_is_named_by_content_and_reused():
     assert romeo_urdf_path() == path and path.stat().st_mtime_ns == mtime
     variant = romeo_urdf_path({"LEyeYaw": joint_origin("LEyeYaw") * pin.SE3(np.eye(3), np.array([0, 0, 0.01]))})
     assert variant != path and variant.parent == path.parent
+
+
+def test_cached_variant_files_hold_their_text_and_tag():
+    root = romeo_urdf_element()
+    root.find("joint").set("type", "fixed")
+    text = ET.tostring(root, encoding="unicode")
+    path = cached_urdf_path(text, "test")
+    assert path.name.startswith("romeo-test-") and path.read_text() == text
+    assert cached_urdf_path(text, "test") == path
+    assert romeo_urdf_element().find("joint").get("type") == "revolute"  # a fresh copy each time
+    with pytest.raises(ModelError, match="tag"):
+        cached_urdf_path(text, "../x")
 
 
 def test_optical_frame_at_zero_eye_angles_is_the_original_camera_frame():
