@@ -2,7 +2,7 @@
 
 `--game-only` plays it on an ideal tray (its tilt follows the player's command through a
 first-order lag, no robot) and reports whether it was solved, the simulation and wall times and
-the falls. `--maze FILE` plays a level file (or a shipped level by name, e.g. `first_steps`);
+the falls. `--maze FILE` plays a level file (or a shipped level by name, e.g. `first_steps` or `01_first_steps`);
 `--seed N` plays a generated level instead.
 """
 
@@ -40,9 +40,12 @@ def resolve_level_path(maze: str) -> Path:
     path = Path(maze)
     if path.exists():
         return path
-    shipped = ASSETS_DIR / "levels" / f"{maze.removesuffix('.toml')}.toml"
-    if shipped.exists() and path.parent == Path("."):
-        return shipped
+    if path.parent == Path("."):
+        stem = maze.removesuffix(".toml")
+        levels = ASSETS_DIR / "levels"
+        for candidate in [levels / f"{stem}.toml", *sorted(levels.glob(f"[0-9][0-9]_{stem}.toml"))]:
+            if candidate.exists():
+                return candidate
     names = sorted(p.stem for p in (ASSETS_DIR / "levels").glob("*.toml"))
     raise UsageError(f"no level file {maze!r}; give a path or a shipped level: {', '.join(names)}")
 
