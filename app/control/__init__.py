@@ -1,0 +1,1 @@
+"""The control side of the application: the maze session (control thread + game engine)."""
