@@ -11,8 +11,9 @@ restitution; holes and goals are sensor shapes. The ball falls when its *centre*
 (within `hole_radius` of the hole cell's centre) and arrives when its centre is in a goal cell.
 
 Tunnelling: the speed is capped (`max_speed`) so that one step moves the ball by at most
-max_speed·dt (1 m/s at 480 Hz: 2.1 mm), far less than the ball's radius and a wall's thickness
-(one cell).
+max_speed·dt (1 m/s at 480 Hz: 2.1 mm), less than half the ball's radius and far less than a
+wall's thickness (one cell). A ball that hits a wall at full speed overlaps it by at most that
+much for one step before the solver pushes it out.
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ class PhysicsConfig:
     rolling_resistance: float = 0.005
     """μ_rr, dimensionless (0 … 0.05, typically 0.005): deceleration (5/7)·μ_rr·g_z; 0 disables it."""
     restitution: float = 0.5
-    """Coefficient of restitution of the walls (0 … 1): the normal speed kept after a bounce."""
+    """Coefficient of restitution of the walls (0 … 0.9): the normal speed kept after a bounce.
+
+    Above 0.9 pymunk's iterative solver can add energy where two walls meet (+4 % seen at 1.0)."""
     wall_friction: float = 0.0
     """Coulomb friction between the ball and the walls (0 … 1)."""
     hole_radius: float = 0.4
@@ -56,8 +59,8 @@ class PhysicsConfig:
             raise GameError(f"max_speed must be in (0, 5] m/s, got {self.max_speed!r}")
         if not 0 <= self.rolling_resistance <= 0.5:
             raise GameError(f"rolling_resistance must be in [0, 0.5], got {self.rolling_resistance!r}")
-        if not 0 <= self.restitution <= 1:
-            raise GameError(f"restitution must be in [0, 1], got {self.restitution!r}")
+        if not 0 <= self.restitution <= 0.9:
+            raise GameError(f"restitution must be in [0, 0.9], got {self.restitution!r}")
         if not 0 <= self.wall_friction <= 1:
             raise GameError(f"wall_friction must be in [0, 1], got {self.wall_friction!r}")
         if not 0 < self.hole_radius <= 0.5:
