@@ -4,8 +4,9 @@ The model points X_o (N, 3) are in the target's frame o (metres); their pixels u
 from a detector; the intrinsics K are the given (possibly biased) calibration, with no distortion.
 The result cMo (pinocchio SE3) minimises the reprojection error
     Σ_i ‖ π(K, cMo · X_o,i) − uv_i ‖²,
-starting from IPPE (planar points: `cv2.SOLVEPNP_IPPE`, a square: `cv2.SOLVEPNP_IPPE_SQUARE`)
-or EPnP/iterative (non-planar), refined by `cv2.solvePnPRefineLM`.
+starting from IPPE (planar points, any order: `cv2.SOLVEPNP_IPPE`; OpenCV's IPPE_SQUARE wants
+its own corner order, y up, which is not our image-like frames') or SQPnP (non-planar), refined by
+`cv2.solvePnPRefineLM`.
 """
 
 from __future__ import annotations
@@ -19,10 +20,9 @@ import pinocchio as pin
 from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 
-PnPMethod = Literal["ippe", "ippe_square", "iterative", "sqpnp"]
+PnPMethod = Literal["ippe", "iterative", "sqpnp"]
 _FLAGS = {
     "ippe": cv2.SOLVEPNP_IPPE,
-    "ippe_square": cv2.SOLVEPNP_IPPE_SQUARE,
     "iterative": cv2.SOLVEPNP_ITERATIVE,
     "sqpnp": cv2.SOLVEPNP_SQPNP,
 }

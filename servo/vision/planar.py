@@ -1,0 +1,224 @@
+"""The tray picture: detection by keypoints + robust homography, drift-free template tracking, 6-D pose.
+
+Detection (no track): SIFT keypoints of the image matched (ratio test) to keypoints of the
+reference texture, precomputed once at two scales near the imaged one; a homography by
+`cv2.findHomography(..., cv2.USAC_MAGSAC)`; it must have ≥ `min_inliers` inliers, map the
+picture to a convex quadrilateral facing the camera. Then one tracking step polishes it.
+
+Tracking (a template tracker, like ViSP's, made of OpenCV parts): the reference texture is
+warped into the image with the previous homography (from a reference pyramid level matched to
+the imaged scale, with its brightness matched to the image's); corners of that warped
+template, whose picture coordinates are exact, are followed to the current image by pyramidal
+Lucas–Kanade with a forward–backward check; a RANSAC homography between picture coordinates
+and pixels keeps the inliers. Because every frame is registered to the reference, there is no
+drift; because the points are chosen where the picture is in view, tracking goes on with only
+part of it visible (a third is enough: ≈ 50 points).
+
+Pose: cMo from the inlier correspondences (picture-plane points in metres, frame o of
+`PlanarPicture`) by PnP (IPPE, or LM from the previous pose), refined by LM.
+Quality: inlier fraction of the tracked points × min(1, inliers / (2·min_inliers)); the track
+is lost when there are fewer than `min_inliers` inliers or quality < `min_quality`.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pinocchio as pin
+
+from servo.camera import CameraIntrinsics
+from servo.errors import ServoError
+from servo.vision.detection import Detection, check_image, check_intrinsics
+from servo.vision.pose import reprojection_rms, solve_pnp
+from servo.vision.targets import PlanarPicture
+
+_LK = dict(winSize=(15, 15), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+
+
+class PlanarTracker:
+    """Detects and tracks a known planar picture; `update` returns cMo (frame o at its centre).
+
+    Parameters
+    ----------
+    texture: the picture (H, W, 3) BGR or (H, W) gray uint8 (e.g. `assets/textures/tray_picture.png`).
+    picture: its size (default 0.24 m × 0.18 m).
+    min_inliers: fewest inlier correspondences to accept a homography; typical 15.
+    min_quality: quality below which the track is lost, in [0, 1]; typical 0.3.
+    n_track: corners followed per frame; typical 150 (cost grows with it).
+    """
+
+    def __init__(self, texture: np.ndarray, picture: PlanarPicture = PlanarPicture(), *,
+                 min_inliers: int = 15, min_quality: float = 0.3, n_track: int = 150) -> None:
+        gray, _ = check_image(texture)
+        self.picture = picture
+        self.min_inliers = min_inliers
+        self.min_quality = min_quality
+        self.n_track = n_track
+        h, w = gray.shape
+        #: metres per texture pixel along x and y, and pixel → plane (3×3) of the full texture
+        self._T = np.array([[picture.width / w, 0, -picture.width / 2 + 0.5 * picture.width / w],
+                            [0, picture.height / h, -picture.height / 2 + 0.5 * picture.height / h],
+                            [0, 0, 1]])
+        # reference pyramid: (level image, plane ← level pixel 3×3)
+        self._pyramid = []
+        img = gray
+        for _ in range(5):
+            s = w / img.shape[1]
+            S = np.diag([s, s, 1.0])  # level px → full px (cv2.pyrDown: level pixel i sits on full pixel s·i)
+            self._pyramid.append((img, self._T @ S))
+            if img.shape[1] < 160:
+                break
+            img = cv2.pyrDown(img)
+        self._sift = cv2.SIFT_create(nfeatures=600, contrastThreshold=0.03)
+        ref_sift = cv2.SIFT_create(nfeatures=2500, contrastThreshold=0.03)
+        pts, descs = [], []
+        for level in (1, 2):
+            lvl_img, P = self._pyramid[min(level, len(self._pyramid) - 1)]
+            kps, d = ref_sift.detectAndCompute(lvl_img, None)
+            if d is None:
+                continue
+            uv = np.array([k.pt for k in kps])
+            pts.append(self._apply(P, uv))
+            descs.append(d)
+        if not descs:
+            raise ServoError("the picture texture has no keypoints: it cannot be detected")
+        self._ref_xy = np.vstack(pts)  # (N, 2) plane metres
+        self._ref_desc = np.vstack(descs)
+        self._matcher = cv2.FlannBasedMatcher(dict(algorithm=1, trees=4), dict(checks=32))
+        self._matcher.add([self._ref_desc])
+        self._matcher.train()
+        self._H: np.ndarray | None = None  # image px ← plane metres
+        self._cMo: pin.SE3 | None = None
+
+    @staticmethod
+    def _apply(H: np.ndarray, uv: np.ndarray) -> np.ndarray:
+        p = np.c_[uv, np.ones(len(uv))] @ H.T
+        return p[:, :2] / p[:, 2:3]
+
+    def reset(self) -> None:
+        """Forget the track."""
+        self._H = None
+        self._cMo = None
+
+    @property
+    def homography(self) -> np.ndarray | None:
+        """The current 3×3 map from picture-plane metres (x, y, 1) in o to image pixels, or None."""
+        return None if self._H is None else self._H.copy()
+
+    def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
+        """The picture in `image` (H, W, 3) BGR or (H, W) gray uint8."""
+        check_intrinsics(intrinsics)
+        gray, _ = check_image(image, intrinsics)
+        had_track = self._H is not None
+        if had_track:
+            det = self._track(gray, intrinsics, stamp, status="tracked")
+            if det is None:
+                self.reset()
+                return Detection.not_found(stamp=stamp, lost=True)
+            return det
+        H = self._detect_homography(gray)
+        if H is None:
+            return Detection.not_found(stamp=stamp)
+        self._H, self._cMo = H, None
+        det = self._track(gray, intrinsics, stamp, status="detected")
+        if det is None:
+            self.reset()
+            return Detection.not_found(stamp=stamp)
+        return det
+
+    # -- detection ----------------------------------------------------------------------------
+    def _detect_homography(self, gray: np.ndarray) -> np.ndarray | None:
+        kps, desc = self._sift.detectAndCompute(gray, None)
+        if desc is None or len(kps) < self.min_inliers:
+            return None
+        matches = self._matcher.knnMatch(desc, k=2)
+        good = [m[0] for m in matches if len(m) == 2 and m[0].distance < 0.8 * m[1].distance]
+        if len(good) < self.min_inliers:
+            return None
+        uv = np.array([kps[m.queryIdx].pt for m in good])
+        xy = self._ref_xy[[m.trainIdx for m in good]]
+        H, mask = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 3.0, maxIters=2000, confidence=0.999)
+        if H is None or mask is None or int(mask.sum()) < self.min_inliers:
+            return None
+        return H if self._plausible(H, gray.shape) else None
+
+    def _plausible(self, H: np.ndarray, shape: tuple[int, ...]) -> bool:
+        """The picture maps to a convex quad, in front, not absurdly small or large."""
+        c = self.picture.corners_o[:, :2]
+        p = np.c_[c, np.ones(4)] @ H.T
+        if np.any(p[:, 2] <= 0):
+            return False
+        q = p[:, :2] / p[:, 2:3]
+        cross = [np.cross(q[(k + 1) % 4] - q[k], q[(k + 2) % 4] - q[(k + 1) % 4]) for k in range(4)]
+        if not (all(x > 0 for x in cross) or all(x < 0 for x in cross)):
+            return False
+        area = 0.5 * abs(sum(np.cross(q[k], q[(k + 1) % 4]) for k in range(4)))
+        return 100.0 < area < 50.0 * shape[0] * shape[1]
+
+    # -- tracking -----------------------------------------------------------------------------
+    def _track(self, gray: np.ndarray, intrinsics: CameraIntrinsics, stamp: float, status: str) -> Detection | None:
+        H = self._H
+        h, w = gray.shape
+        # pyramid level whose pixels map to about one image pixel (local scale at the picture centre)
+        J = self._local_scale(H)
+        level = 0
+        for k, (_, P) in enumerate(self._pyramid):
+            if J * P[0, 0] / self._T[0, 0] <= 1.0:
+                level = k
+            else:
+                break
+        ref, P = self._pyramid[level]
+        Hl = H @ P  # image px ← level px
+        warped = cv2.warpPerspective(ref, Hl, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                                     borderValue=0)
+        mask = cv2.warpPerspective(np.full(ref.shape, 255, np.uint8), Hl, (w, h), flags=cv2.INTER_NEAREST)
+        mask = cv2.erode(mask, np.ones((7, 7), np.uint8))
+        if cv2.countNonZero(mask) < 200:
+            return None
+        # match brightness and contrast of the template to the image inside the mask
+        m = mask > 0
+        a_mu, a_sd = float(warped[m].mean()), float(warped[m].std()) + 1e-6
+        b_mu, b_sd = float(gray[m].mean()), float(gray[m].std()) + 1e-6
+        warped = cv2.convertScaleAbs(warped, alpha=b_sd / a_sd, beta=b_mu - a_mu * b_sd / a_sd)
+        full = cv2.warpPerspective(np.full(ref.shape, 255, np.uint8), Hl, (w, h), flags=cv2.INTER_LINEAR)
+        warped = np.where(full == 255, warped, gray)  # outside the picture: the image itself
+        p0 = cv2.goodFeaturesToTrack(warped, maxCorners=self.n_track, qualityLevel=0.01, minDistance=6,
+                                     mask=mask, blockSize=5)
+        if p0 is None or len(p0) < self.min_inliers:
+            return None
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(warped, gray, p0, None, **_LK)
+        pb, st2, _ = cv2.calcOpticalFlowPyrLK(gray, warped, p1, None, **_LK)
+        ok = (st.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((pb - p0).reshape(-1, 2), axis=1) < 1.0)
+        n_try = len(p0)
+        if ok.sum() < self.min_inliers:
+            return None
+        xy = self._apply(np.linalg.inv(H), p0.reshape(-1, 2)[ok])  # exact plane coordinates
+        uv = p1.reshape(-1, 2)[ok].astype(np.float64)
+        Hn, inl = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 2.0, maxIters=500, confidence=0.995)
+        if Hn is None or inl is None:
+            return None
+        inl = inl.ravel().astype(bool)
+        n_inl = int(inl.sum())
+        quality = (n_inl / n_try) * min(1.0, n_inl / (2.0 * self.min_inliers))
+        if n_inl < self.min_inliers or quality < self.min_quality or not self._plausible(Hn, gray.shape):
+            return None
+        X = np.c_[xy[inl], np.zeros(n_inl)]
+        sol = solve_pnp(X, uv[inl], intrinsics, method="ippe", guess=self._cMo)
+        if sol is None:
+            return None
+        cMo, rms = sol
+        if cMo.rotation[2, 2] <= 0.05:  # the picture must face the camera
+            return None
+        self._H, self._cMo = Hn, cMo
+        corners = self._apply(Hn, self.picture.corners_o[:, :2])
+        return Detection(found=True, status=status, stamp=stamp, cMo=cMo, points=corners,  # type: ignore[arg-type]
+                         quality=float(quality), rms_px=reprojection_rms(cMo, X, uv[inl], intrinsics))
+
+    def _local_scale(self, H: np.ndarray) -> float:
+        """Image pixels per texture pixel (full resolution) near the picture's centre."""
+        c = np.array([[0.0, 0.0], [self._T[0, 0], 0.0], [0.0, self._T[1, 1]]])
+        q = self._apply(H, c)
+        return float(np.sqrt(abs(np.cross(q[1] - q[0], q[2] - q[0]))))
+
+
+__all__ = ["PlanarTracker"]
