@@ -1,0 +1,103 @@
+"""Romeo's posture holding the tray in front of him, found by inverse kinematics on the true model.
+
+The tray picture o is put flat at `TRAY_HOLD_tMo` (centre 0.42 m in front of the torso, 0.16 m
+below it); each wrist w is put where its palm grips its handle (`scene.tray_handle_wMo`), and the
+gaze (neck, head, left eye) points the left-eye camera's optical axis at the picture's centre.
+Each arm is solved by damped least squares on the wrist pose error log6(tMw⁻¹ · tMw*) with a
+null-space term toward the middle of each joint's range (margins for the ±0.3 rad tilts of the
+maze); the gaze by the same law on the picture centre's normalised image coordinates (x, y).
+
+>>> q = holding_posture()
+>>> sorted(q)[:3]
+['HeadPitch', 'HeadRoll', 'LElbowRoll']
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pinocchio as pin
+
+from app.robot.model import RomeoModel
+from app.robot.romeo import ARM, CAMERA_FRAME, GAZE, SIDES, WRIST_FRAME
+from app.robot.sim import scene
+
+TRAY_HOLD_tMo = pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.42, 0.0, -0.16]))
+"""tMo of the held tray at the start of the maze: flat, picture upright for the eye (x_o = −y_t)."""
+
+_GRIP_ROWS = [0, 1, 2, 3, 5]
+"""The wrist-pose error's rows a grip constrains: rotation about y_w (the handle's axis) is free."""
+_GAZE_REST = {"NeckYaw": 0.0, "NeckPitch": 0.45, "HeadPitch": 0.1, "HeadRoll": 0.0, "LEyeYaw": 0.0, "LEyePitch": 0.0}
+
+
+def _dls(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
+    JJt = J @ J.T
+    return J.T @ np.linalg.solve(JJt + damping**2 * np.eye(JJt.shape[0]), e)
+
+
+@functools.lru_cache(maxsize=4)
+def _solve(tMo_key: tuple[float, ...]) -> tuple[tuple[str, float], ...]:
+    tMo = pin.SE3(pin.exp3(np.array(tMo_key[3:])), np.array(tMo_key[:3]))
+    model = RomeoModel.build()
+    data = model.create_data()
+    q = model.q_from_dict({"LShoulderPitch": 0.6, "RShoulderPitch": 0.6, "LElbowRoll": -1.0, "RElbowRoll": 1.0,
+                           "LElbowYaw": -1.2, "RElbowYaw": 1.2, "LWristRoll": -1.5, "RWristRoll": 0.0, **_GAZE_REST})
+    lo, hi = model.q_min(), model.q_max()
+    mid = (lo + hi) / 2
+    wMg = pin.SE3(np.eye(3), scene.GRASP_POINT_w)  # the palm's grip frame g, w's axes
+    gXw = wMg.inverse().toActionMatrix()
+    for side in SIDES:
+        chain = ARM[side]
+        idx = model.indices(chain)
+        target = tMo * scene.tray_handle_wMo(side).inverse() * wMg
+        for _ in range(600):
+            model.forward(data, q)
+            tMg = model.tMf(data, WRIST_FRAME[side]) * wMg
+            e = pin.log6(tMg.inverse() * target).vector[_GRIP_ROWS]
+            J = (gXw @ model.frame_jacobian(data, WRIST_FRAME[side], chain, pin.LOCAL))[_GRIP_ROWS]
+            dq = _dls(J, e, 0.05)
+            # secondary: toward the middle of the range, projected in the null space of J
+            N = np.eye(len(chain)) - np.linalg.pinv(J) @ J
+            dq += N @ (0.2 * (mid[idx] - q[idx]) / (hi[idx] - lo[idx]))
+            q[idx] = np.clip(q[idx] + 0.5 * dq, lo[idx] + 0.02, hi[idx] - 0.02)
+    # gaze: the left-eye optical axis through the picture's centre
+    idx = model.indices(GAZE)
+    for _ in range(200):
+        model.forward(data, q)
+        cMt = model.tMf(data, CAMERA_FRAME["left"]).inverse()
+        X = cMt.act(tMo.translation)
+        x, y, Z = X[0] / X[2], X[1] / X[2], X[2]
+        L = np.array([[-1 / Z, 0, x / Z, x * y, -(1 + x * x), y], [0, -1 / Z, y / Z, 1 + y * y, -x * y, -x]])
+        J = L @ model.frame_jacobian(data, CAMERA_FRAME["left"], GAZE, pin.LOCAL)
+        e = np.array([x, y])
+        # share the motion: neck and head pitch more than the eyes (keep the eyes near their centre)
+        W = np.diag([0.5, 1.0, 1.0, 0.2, 0.3, 0.6])
+        dq = -W @ _dls(J @ W, e, 0.02)
+        q[idx] = np.clip(q[idx] + dq, lo[idx] + 0.05, hi[idx] - 0.05)
+        if np.linalg.norm(e) < 1e-8:
+            break
+    return tuple(model.q_to_dict(q).items())
+
+
+def holding_posture(tMo: pin.SE3 = TRAY_HOLD_tMo) -> dict[str, float]:
+    """Joint positions (rad) by name of the 22 active joints: both hands on the handles of a tray at tMo.
+
+    Computed once per tMo (cached). Raises nothing; check `holding_residual` for reachability.
+    """
+    key = (*tMo.translation, *pin.log3(tMo.rotation))
+    return dict(_solve(tuple(float(k) for k in key)))
+
+
+def holding_residual(q: dict[str, float], tMo: pin.SE3 = TRAY_HOLD_tMo) -> dict[str, float]:
+    """Per side, ‖log6(tMw⁻¹ · tMw*)‖ (rotation about the handle excluded) of the posture q (m and rad mixed): how well each hand reaches its handle."""
+    model = RomeoModel.build()
+    data = model.create_data()
+    model.forward(data, model.q_from_dict(q))
+    out = {}
+    for side in SIDES:
+        wMg = pin.SE3(np.eye(3), scene.GRASP_POINT_w)
+        target = tMo * scene.tray_handle_wMo(side).inverse() * wMg
+        e = pin.log6((model.tMf(data, WRIST_FRAME[side]) * wMg).inverse() * target).vector
+        out[side] = float(np.linalg.norm(e[_GRIP_ROWS]))
+    return out

@@ -1,0 +1,408 @@
+"""Eye-camera images of the simulated scene: a z-buffered composite of two cheap renderers.
+
+PyBullet's TinyRenderer is a software rasteriser whose cost grows with the pixels it fills
+(a surface filling a 320×240 image costs ≈ 10 ms here). So the large planar surfaces — floor,
+table top, the tray's top face with its picture, the person's billboard — are drawn by OpenCV
+as perspective warps of their textures (`PlaneLayer`, one `cv2.warpPerspective` each, with a
+per-pixel depth Z = (n·t)/(n·K⁻¹[u v 1]ᵀ) from the plane equation), and TinyRenderer draws only
+the small things, in a second DIRECT client that holds visual copies only: the forearms, hands
+and fingers of the full derived URDF (every other link's visuals removed: they can never be seen
+from the eye in these scenes), the hand-target plates, the tray's handles and edges, the box
+faces and the can. The two are merged by depth.
+
+The camera: the projection matrix is built from the intrinsics (px, py, u0, v0), off-centre
+principal point included, so that a point X_c of the optical frame lands on the pixel
+`CameraIntrinsics.project(X_c)` (pixel centres at integer coordinates, OpenCV's convention):
+
+    P = [[2px/W, 0, 1 − 2(u0 + ½)/W, 0],
+         [0, 2py/H, 2(v0 + ½)/H − 1, 0],
+         [0, 0, −(f + n)/(f − n), −2fn/(f − n)],
+         [0, 0, −1, 0]]                         (OpenGL eye frame = optical frame with y, z flipped)
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pinocchio as pin
+import pybullet as p
+
+from app.robot.description import romeo_urdf_text
+from app.robot.romeo import SIDES, WRIST_FRAME, Side
+from app.robot.sim import scene
+from app.robot.sim.quiet import quiet_stdout
+from assets import ASSETS_DIR
+from servo.camera import CameraIntrinsics
+from servo.vision.targets import BOX_FACES, BoxModel, CanModel, hand_target
+
+NEAR, FAR = 0.02, 8.0
+"""Clipping planes of the eye cameras (m)."""
+LIGHT_DIRECTION_t = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
+"""Unit vector toward the light, in t (a sky light from above, slightly front-left)."""
+AMBIENT, DIFFUSE = 0.55, 0.45
+"""Lighting: brightness = AMBIENT + DIFFUSE · max(0, n·l) for every surface."""
+SKY_BGR = (200, 190, 180)
+"""Background colour where no surface is hit (a pale wall)."""
+
+VISIBLE_LINK = {"LElbowYawLink", "LWristRollLink", "LWristYawLink", "l_wrist",
+                "RElbowYawLink", "RWristRollLink", "RWristYawLink", "r_wrist"}
+"""Links of the render copy that keep their visuals (plus every finger and thumb link)."""
+
+
+def _is_visible_link(name: str) -> bool:
+    return name in VISIBLE_LINK or name[1:].startswith(("Finger", "Thumb"))
+
+
+def gl_projection(K: CameraIntrinsics, near: float = NEAR, far: float = FAR) -> list[float]:
+    """OpenGL projection matrix (16 floats, column-major) of pinhole intrinsics (module docstring)."""
+    W, H = K.width, K.height
+    P = np.array([
+        [2 * K.px / W, 0.0, 1.0 - 2.0 * (K.u0 + 0.5) / W, 0.0],
+        [0.0, 2 * K.py / H, 2.0 * (K.v0 + 0.5) / H - 1.0, 0.0],
+        [0.0, 0.0, -(far + near) / (far - near), -2.0 * far * near / (far - near)],
+        [0.0, 0.0, -1.0, 0.0],
+    ])
+    return P.T.reshape(-1).tolist()
+
+
+def gl_view(tMc: pin.SE3) -> list[float]:
+    """OpenGL view matrix (16 floats, column-major) of an optical frame c posed at tMc."""
+    M = np.diag([1.0, -1.0, -1.0, 1.0]) @ tMc.inverse().homogeneous
+    return M.T.reshape(-1).tolist()
+
+
+def depth_from_buffer(d: np.ndarray, near: float = NEAR, far: float = FAR) -> np.ndarray:
+    """Metric depth Z (m) along the optical axis from OpenGL depth-buffer values d ∈ [0, 1]."""
+    return far * near / (far - (far - near) * d)
+
+
+@dataclass(frozen=True, slots=True)
+class PlaneLayer:
+    """A textured rectangle drawn by a perspective warp; frame p at its centre, z into the surface.
+
+    The texture's column axis is x_p, its row axis y_p; pixel (i, j) covers
+    x ∈ [i, i+1)·(w_m/W) − w_m/2 (same for y), as for the tray picture's frame o.
+    """
+
+    name: str
+    pyramid: tuple[np.ndarray, ...]
+    """The texture (BGR uint8) and its successive halvings (cv2.pyrDown), finest first."""
+    size_m: tuple[float, float]
+    """Extent along x_p (columns) and y_p (rows) (m)."""
+
+    @classmethod
+    def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float]) -> PlaneLayer:
+        levels = [np.ascontiguousarray(texture)]
+        while min(levels[-1].shape[:2]) > 32:
+            levels.append(cv2.pyrDown(levels[-1]))
+        return cls(name=name, pyramid=tuple(levels), size_m=size_m)
+
+    def draw(self, cMp: pin.SE3, K: CameraIntrinsics, rays: np.ndarray, image: np.ndarray, zbuf: np.ndarray,
+             light_c: np.ndarray) -> None:
+        """Draw into `image` (H, W, 3) where the plane is nearer than `zbuf` (H, W), updating it."""
+        R, t = cMp.rotation, cMp.translation
+        n = R[:, 2]
+        d = float(n @ t)
+        if d <= 1e-6:  # camera behind (or in) the plane: its visible side faces away
+            return
+        # pick the pyramid level: about one texel per pixel at the plane's nearest point in view
+        Z = max(float(t[2]), NEAR)
+        px_per_m = K.px / Z
+        level = 0
+        w_px = self.pyramid[0].shape[1]
+        while level + 1 < len(self.pyramid) and w_px / 2 >= self.size_m[0] * px_per_m * 1.5:
+            level += 1
+            w_px /= 2
+        tex = self.pyramid[level]
+        rows, cols = tex.shape[:2]
+        sx, sy = self.size_m[0] / cols, self.size_m[1] / rows
+        S = np.array([[sx, 0.0, 0.5 * sx - self.size_m[0] / 2], [0.0, sy, 0.5 * sy - self.size_m[1] / 2], [0, 0, 1]])
+        Hm = K.K @ np.column_stack([R[:, 0], R[:, 1], t]) @ S
+        shade = AMBIENT + DIFFUSE * max(0.0, float(-n @ light_c))
+        warped = cv2.warpPerspective(tex, Hm, (K.width, K.height), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
+        inside = cv2.warpPerspective(np.full((rows, cols), 255, np.uint8), Hm, (K.width, K.height),
+                                     flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        denom = rays @ n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth = d / denom
+        mask = (inside > 0) & (denom > 1e-9) & (depth < zbuf)
+        if not mask.any():
+            return
+        zbuf[mask] = depth[mask]
+        image[mask] = cv2.convertScaleAbs(warped, alpha=shade)[mask]
+
+
+def _quad_shape(client: int, corners: np.ndarray, texture: int | None, rgba=(1, 1, 1, 1)) -> int:
+    """A visual shape: the quad (4, 3) TL, TR, BR, BL (texture pixel (0, 0) at TL), both faces."""
+    uvs = [[0, 1], [1, 1], [1, 0], [0, 0]]  # OpenGL: v = 0 is the texture's last row
+    n = np.cross(corners[1] - corners[0], corners[3] - corners[0])
+    n = -n / np.linalg.norm(n)  # toward the viewer of the textured side
+    shape = p.createVisualShape(p.GEOM_MESH, vertices=corners.tolist(), indices=[0, 2, 1, 0, 3, 2, 0, 1, 2, 0, 2, 3],
+                                uvs=uvs, normals=[n.tolist()] * 4, rgbaColor=list(rgba), physicsClientId=client)
+    return shape
+
+
+def _texture_file(image: np.ndarray, name: str) -> Path:
+    """A PNG file holding `image` (PyBullet loads textures from files), cached by content."""
+    import hashlib
+    import tempfile
+
+    digest = hashlib.sha256(image.tobytes() + str(image.shape).encode()).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / "romeo-maze" / "textures"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}-{digest}.png"
+    if not path.is_file():
+        tmp = folder / f".{name}-{digest}.tmp.png"
+        cv2.imwrite(str(tmp), image)
+        tmp.replace(path)
+    return path
+
+
+def _read_texture(name: str, fallback_bgr=(128, 128, 128)) -> np.ndarray:
+    path = ASSETS_DIR / "textures" / name
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        image = np.full((64, 64, 3), fallback_bgr, np.uint8)
+    return image
+
+
+def _checker(n: int, size_px: int, a, b) -> np.ndarray:
+    cells = (np.add.outer(np.arange(n), np.arange(n)) % 2).astype(bool)
+    img = np.where(cells[..., None], np.array(a, np.uint8), np.array(b, np.uint8))
+    return cv2.resize(img, (size_px, size_px), interpolation=cv2.INTER_NEAREST)
+
+
+def tray_top_texture(picture: np.ndarray) -> tuple[np.ndarray, tuple[float, float]]:
+    """The tray's top face as one image: its rim colour with the picture in the middle, and its size (m)."""
+    L, W = scene.TRAY_SIZE[:2]
+    pw, ph = scene.PICTURE_SIZE
+    rows, cols = picture.shape[:2]
+    px_per_m = cols / pw
+    out_cols, out_rows = int(round(L * px_per_m)), int(round(W * px_per_m))
+    top = np.empty((out_rows, out_cols, 3), np.uint8)
+    top[:] = (60, 95, 140)  # varnished wood, BGR
+    r0, c0 = (out_rows - rows) // 2, (out_cols - cols) // 2
+    top[r0:r0 + rows, c0:c0 + cols] = picture
+    return top, (out_cols / px_per_m, out_rows / px_per_m)
+
+
+def _person_texture() -> np.ndarray:
+    from skimage import data
+
+    return cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2BGR)
+
+
+def render_urdf_text() -> str:
+    """The derived URDF for the render client: no collisions, visuals only on `VISIBLE_LINK`s and fingers."""
+    robot = ET.fromstring(romeo_urdf_text().split("\n", 2)[2])
+    for link in robot.findall("link"):
+        for collision in link.findall("collision"):
+            link.remove(collision)
+        if not _is_visible_link(link.get("name")):
+            for visual in link.findall("visual"):
+                link.remove(visual)
+    return ET.tostring(robot, encoding="unicode")
+
+
+class SceneRenderer:
+    """Renders eye images of the scene from poses given each frame (it simulates nothing).
+
+    Build it once; then `render(tMc, K, q, hand_closure, object_poses)`.
+    """
+
+    def __init__(self, *, target_kind: str = "blobs", full_robot: bool = False) -> None:
+        """target_kind: "blobs" or "aruco" hand targets. full_robot: keep every link's visuals (slow;
+        for the test that the hidden links are never seen)."""
+        self.client = p.connect(p.DIRECT)
+        c = self.client
+        text = romeo_urdf_text().split("\n", 2)[2] if full_robot else render_urdf_text()
+        if full_robot:
+            robot = ET.fromstring(text)
+            for link in robot.findall("link"):
+                for collision in link.findall("collision"):
+                    link.remove(collision)
+            text = ET.tostring(robot, encoding="unicode")
+        urdf = scene._write_variant(text, "render-full" if full_robot else "render")
+        with quiet_stdout():
+            self.robot = p.loadURDF(str(urdf), [0, 0, -scene.TORSO_HEIGHT_ABOVE_BASE], useFixedBase=True,
+                                    physicsClientId=c)
+        self.joint_index: dict[str, int] = {}
+        self.link_index: dict[str, int] = {}
+        for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
+            info = p.getJointInfo(self.robot, j, physicsClientId=c)
+            self.link_index[info[12].decode()] = j
+            if info[2] != p.JOINT_FIXED:
+                self.joint_index[info[1].decode()] = j
+        self.finger_mimic = self._finger_mimic(text)
+        self._textures: dict[str, int] = {}
+        self._bodies: dict[str, list[tuple[int, pin.SE3]]] = {}
+        self._build_objects(target_kind)
+        self._rays: dict[tuple, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ building
+    @staticmethod
+    def _finger_mimic(text: str) -> dict[Side, list[tuple[str, float, float]]]:
+        """Per hand: (joint, multiplier, offset) of each finger joint, as a function of the hand's closure."""
+        robot = ET.fromstring(text)
+        out: dict[Side, list[tuple[str, float, float]]] = {"left": [], "right": []}
+        for joint in robot.findall("joint"):
+            name = joint.get("name")
+            if joint.get("type") == "fixed" or not (name[1:].startswith(("Finger", "Thumb", "Hand"))):
+                continue
+            side: Side = "left" if name[0] == "L" else "right"
+            limit = joint.find("limit")
+            lo, hi = float(limit.get("lower")), float(limit.get("upper"))
+            out[side].append((name, hi - lo, lo))  # closure 0 → lower limit (open), 1 → upper (closed)
+        return out
+
+    def _texture(self, key: str, image: np.ndarray) -> int:
+        if key not in self._textures:
+            self._textures[key] = p.loadTexture(str(_texture_file(image, key)), physicsClientId=self.client)
+        return self._textures[key]
+
+    def _add(self, group: str, shape: int, offset: pin.SE3, texture: int | None = None) -> None:
+        body = p.createMultiBody(0, -1, shape, physicsClientId=self.client)
+        if texture is not None:
+            p.changeVisualShape(body, -1, textureUniqueId=texture, physicsClientId=self.client)
+        self._bodies.setdefault(group, []).append((body, offset))
+
+    def _build_objects(self, target_kind: str) -> None:
+        c = self.client
+        I = pin.SE3.Identity()
+        # hand target plates, on a white backing slightly larger than the texture
+        for side in SIDES:
+            target = hand_target(target_kind, side)
+            half = target.plate_size / 2
+            corners = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
+            tex = self._texture(f"target-{target_kind}-{side}", target.texture(256))
+            self._add(f"plate_{side}", _quad_shape(c, corners, tex), I, tex)
+        # tray: handles and the four edges (the top face is a PlaneLayer)
+        L, W, T = scene.TRAY_SIZE
+        wood = [0.55, 0.37, 0.24, 1.0]
+        handle = p.createVisualShape(p.GEOM_CYLINDER, radius=scene.HANDLE_RADIUS, length=scene.HANDLE_LENGTH,
+                                     rgbaColor=[0.25, 0.25, 0.28, 1.0], physicsClientId=c)
+        along_x = pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.zeros(3))
+        for side in SIDES:
+            self._add("tray", handle, scene.tray_oMhandle(side) * along_x)
+        for sx, sy, hx, hy in ((0, 1, L / 2, 0.0005), (0, -1, L / 2, 0.0005), (1, 0, 0.0005, W / 2), (-1, 0, 0.0005, W / 2)):
+            edge = p.createVisualShape(p.GEOM_BOX, halfExtents=[hx, hy, T / 2], rgbaColor=wood, physicsClientId=c)
+            self._add("tray", edge, pin.SE3(np.eye(3), np.array([sx * L / 2, sy * W / 2, T / 2])))
+        # box: one textured quad per face
+        box = BoxModel(size=scene.BOX_SIZE)
+        for face in BOX_FACES:
+            image = _read_texture(f"box_{face}.png")
+            tex = self._texture(f"box-{face}", image)
+            corners = box.face_corners_o(face) * 0.999 + box.face_normal_o(face) * 1e-4
+            self._add("box", _quad_shape(c, corners, tex), I, tex)
+        # can: a textured open cylinder and two lids
+        can = CanModel(radius=scene.CAN_RADIUS, height=scene.CAN_HEIGHT)
+        label = _read_texture("can_label.png")
+        self._add("can", self._cylinder_shape(can, 48), I, self._texture("can-label", label))
+        for z in (scene.CAN_HEIGHT / 2, -scene.CAN_HEIGHT / 2):
+            lid = p.createVisualShape(p.GEOM_CYLINDER, radius=scene.CAN_RADIUS * 0.999, length=0.001,
+                                      rgbaColor=[0.75, 0.75, 0.78, 1.0], physicsClientId=c)
+            self._add("can", lid, pin.SE3(np.eye(3), np.array([0, 0, z])))
+        # planar layers
+        top, top_size = tray_top_texture(_read_texture("tray_picture.png"))
+        table = cv2.resize(_checker(2, 64, (90, 120, 150), (95, 125, 155)), (512, 512))
+        rng = np.random.default_rng(7)  # fixed grain, the same in every run
+        grain = rng.normal(0.0, 6.0, (128, 128, 1))
+        table = np.clip(cv2.resize(table[::4, ::4], (128, 128)) + grain, 0, 255).astype(np.uint8)
+        self.layers = {
+            "floor": PlaneLayer.from_texture("floor", _checker(16, 512, (110, 110, 115), (150, 150, 155)), (8.0, 8.0)),
+            "table": PlaneLayer.from_texture("table", table, scene.TABLE_SIZE),
+            "tray": PlaneLayer.from_texture("tray", top, top_size),
+            "person": PlaneLayer.from_texture("person", _person_texture(), (scene.PERSON_SIZE, scene.PERSON_SIZE)),
+        }
+        down = np.diag([1.0, -1.0, -1.0])  # a horizontal plane seen from above: z into it (down)
+        cx, cy = scene.TABLE_CENTRE
+        # table texture columns along −y_t (to Romeo's right), rows toward Romeo (−x_t)
+        table_R = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+        facing = np.array([scene.PERSON_POSITION[0], scene.PERSON_POSITION[1], 0.0])
+        z_p = facing / np.linalg.norm(facing)  # into the billboard: away from Romeo
+        x_p = np.cross([0.0, 0.0, -1.0], z_p)  # y_p is down
+        self.layer_poses = {
+            "floor": pin.SE3(down, np.array([0.0, 0.0, scene.FLOOR_Z])),
+            "table": pin.SE3(table_R, np.array([cx, cy, scene.TABLE_TOP_Z])),
+            "person": pin.SE3(np.column_stack([x_p, np.cross(z_p, x_p), z_p]), np.array(scene.PERSON_POSITION)),
+        }
+
+    def _cylinder_shape(self, can: CanModel, n: int) -> int:
+        vertices, uvs, normals, indices = [], [], [], []
+        for k in range(n + 1):
+            theta = 2 * np.pi * k / n
+            for z, v in ((can.height / 2, 1.0), (-can.height / 2, 0.0)):
+                vertices.append([can.radius * np.cos(theta), can.radius * np.sin(theta), z])
+                uvs.append([k / n, v])
+                normals.append([np.cos(theta), np.sin(theta), 0.0])
+        for k in range(n):
+            a, b, c2, d = 2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3
+            indices += [a, b, d, a, d, c2]
+        return p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, uvs=uvs, normals=normals,
+                                   physicsClientId=self.client)
+
+    # ------------------------------------------------------------------ rendering
+    def _rays_for(self, K: CameraIntrinsics) -> np.ndarray:
+        key = (K.px, K.py, K.u0, K.v0, K.width, K.height)
+        if key not in self._rays:
+            u, v = np.meshgrid(np.arange(K.width, dtype=float), np.arange(K.height, dtype=float))
+            self._rays[key] = np.stack([(u - K.u0) / K.px, (v - K.v0) / K.py, np.ones_like(u)], axis=-1)
+        return self._rays[key]
+
+    def set_state(self, q: dict[str, float], hand_closure: dict[Side, float], poses: dict[str, pin.SE3]) -> None:
+        """Pose the copies: joint positions by name, hand closure in [0, 1], tMo of "tray", "box", "can"."""
+        c = self.client
+        for name, value in q.items():
+            j = self.joint_index.get(name)
+            if j is not None:
+                p.resetJointState(self.robot, j, value, physicsClientId=c)
+        for side, closure in hand_closure.items():
+            for name, gain, offset in self.finger_mimic[side]:
+                p.resetJointState(self.robot, self.joint_index[name], offset + gain * closure, physicsClientId=c)
+        for side in SIDES:
+            state = p.getLinkState(self.robot, self.link_index[WRIST_FRAME[side]], computeForwardKinematics=True,
+                                   physicsClientId=c)
+            poses[f"plate_{side}"] = scene.pybullet_to_se3(state[4], state[5]) * scene.HAND_TARGET_wMh[side]
+        for group, bodies in self._bodies.items():
+            tMg = poses.get(group)
+            if tMg is None:
+                continue
+            for body, offset in bodies:
+                pos, quat = scene.se3_to_pybullet(tMg * offset)
+                p.resetBasePositionAndOrientation(body, pos, quat, physicsClientId=c)
+        self.layer_poses["tray"] = poses["tray"]
+
+    def render(self, tMc: pin.SE3, K: CameraIntrinsics) -> np.ndarray:
+        """BGR uint8 image (H, W, 3) seen from the optical frame posed at tMc with intrinsics K."""
+        c = self.client
+        light_c = tMc.rotation.T @ LIGHT_DIRECTION_t
+        _, _, rgba, depth, _ = p.getCameraImage(
+            K.width, K.height, gl_view(tMc), gl_projection(K), renderer=p.ER_TINY_RENDERER, shadow=0,
+            lightDirection=(LIGHT_DIRECTION_t * 10).tolist(), lightAmbientCoeff=AMBIENT, lightDiffuseCoeff=DIFFUSE,
+            lightSpecularCoeff=0.0, flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
+        rgba = np.asarray(rgba, np.uint8).reshape(K.height, K.width, 4)
+        depth = np.asarray(depth, np.float32).reshape(K.height, K.width)
+        image = np.empty((K.height, K.width, 3), np.uint8)
+        image[:] = SKY_BGR
+        zbuf = np.full((K.height, K.width), np.inf)
+        rays = self._rays_for(K)
+        tMc_inv = tMc.inverse()
+        for name, layer in self.layers.items():
+            layer.draw(tMc_inv * self.layer_poses[name], K, rays, image, zbuf, light_c)
+        hit = depth < 1.0
+        if hit.any():
+            z_fg = depth_from_buffer(depth)
+            front = hit & (z_fg < zbuf)
+            image[front] = rgba[front][:, 2::-1]
+        return image
+
+    def close(self) -> None:
+        """Disconnect the render client."""
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None

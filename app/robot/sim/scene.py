@@ -1,0 +1,265 @@
+"""The simulated world: its layout (sizes, poses) and the PyBullet physics client that holds it.
+
+Every pose is in the torso frame t (x forward, y left, z up), which is also PyBullet's world
+frame: Romeo's fixed base is placed 0.2 m below it, so the `torso` link sits at the origin.
+
+Physics is kept cheap (≤ 0.25 ms per step is the loop budget): the physics robot is the derived
+URDF (`app.robot.description`) with every joint outside `romeo.ACTIVE_JOINTS` (legs, TrunkYaw,
+fingers) made fixed and merged (`URDF_MERGE_FIXED_LINKS`), 22 movable joints left, and only the
+two wrist links keep a collision shape. The fingers are drawn by the renderer (`render.py`),
+which has its own copy of the full URDF. Objects collide with the table, the floor and each other.
+
+Scene layout (metres, in t):
+
+    table top        z = -0.30, x ∈ [0.25, 0.85], y ∈ [-0.5, 0.5]   (floor at z = -1.0784)
+    box  0.06 × 0.06 × 0.12, can r 0.033 h 0.12   on the table      (grasp preset: in reach)
+    tray 0.30 × 0.20 × 0.012, 0.15 kg, handle bars along x at each end, picture 0.24 × 0.18 on top
+    person billboard (astronaut photo, face ≈ 0.2 m) at (1.2, 0.9, 0.1), facing Romeo
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pybullet as p
+
+from app.robot.description import romeo_urdf_path, romeo_urdf_text
+from app.robot.romeo import ACTIVE_JOINTS, SIDES, Side
+from app.robot.sim.quiet import quiet_stdout
+
+TORSO_HEIGHT_ABOVE_BASE = 0.2
+"""z of the torso link above Romeo's base_link at TrunkYaw = 0 (m)."""
+FLOOR_Z = -1.07844
+"""Height of the soles, i.e. of the floor, in t (m)."""
+
+TABLE_TOP_Z = -0.30
+"""Height of the table top in t (m)."""
+TABLE_CENTRE = (0.55, 0.0)
+"""(x, y) of the table top's centre in t (m)."""
+TABLE_SIZE = (0.60, 1.00)
+"""Table top extent along x and y (m)."""
+
+TRAY_SIZE = (0.30, 0.20, 0.012)
+"""Tray plate extent along o's x (between the handles), y and thickness (m)."""
+TRAY_MASS = 0.15
+"""Tray mass, handles included (kg)."""
+PICTURE_SIZE = (0.24, 0.18)
+"""Tray picture extent along x (columns) and y (rows) (m)."""
+HANDLE_RADIUS = 0.012
+"""Radius of each handle bar (m)."""
+HANDLE_LENGTH = 0.07
+"""Length of each handle bar, protruding along ±x_o from the tray's end (m)."""
+HANDLE_X = TRAY_SIZE[0] / 2 + HANDLE_LENGTH / 2
+"""|x_o| of each handle's centre (m); the left hand holds x_o < 0 (Romeo's left is −x_o)."""
+HANDLE_Z = -HANDLE_RADIUS - 0.004
+"""z_o of the handle axis: just above the tray's top face (z_o points down, into the tray) (m)."""
+
+BOX_SIZE = (0.06, 0.06, 0.12)
+"""Box extents along its x, y, z (m)."""
+BOX_MASS = 0.12
+"""Box mass (kg)."""
+CAN_RADIUS, CAN_HEIGHT = 0.033, 0.12
+"""Can radius and height (m)."""
+CAN_MASS = 0.10
+"""Can mass (kg)."""
+
+PERSON_POSITION = (1.2, 0.9, 0.1)
+"""Centre of the person's billboard in t (m), to Romeo's left-front, about 1.5 m away."""
+PERSON_SIZE = 0.57
+"""Side of the square billboard (m): the astronaut's face is about 0.2 m tall on it."""
+
+HAND_TARGET_wMh: dict[Side, pin.SE3] = {
+    side: pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.045, 0.0, 0.026]))
+    for side in SIDES
+}
+"""wMh: nominal pose of each hand target h on the back of its hand, in the wrist frame w.
+
+The plate lies 26 mm above the wrist link's origin (the back of the hand, +z_w), 45 mm along
+the hand; h's z axis points into the hand (−z_w), x toward −y_w and y toward −x_w, so that a
+camera above the hand, looking forward and down, sees the plate upright.
+"""
+
+GRASP_POINT_w = np.array([0.075, 0.0, -0.030])
+"""Where a closed hand holds a handle or an object: the palm's centre, in w (m)."""
+
+CAMERA_FRAMES: dict[str, str] = {"left_eye": "CameraLeftEye_optical_frame",
+                                 "right_eye": "CameraRightEye_optical_frame"}
+"""Camera name → optical frame of the derived URDF."""
+
+_COLLIDING_LINKS = ("l_wrist", "r_wrist")
+
+
+def tray_oMhandle(side: Side) -> pin.SE3:
+    """Pose of a handle's frame in the tray picture frame o: origin on the bar's axis, at its middle.
+
+    The left hand's handle is at x_o = −HANDLE_X (Romeo's left); the frame has o's axes.
+    """
+    sign = -1.0 if side == "left" else 1.0
+    return pin.SE3(np.eye(3), np.array([sign * HANDLE_X, 0.0, HANDLE_Z]))
+
+
+def tray_handle_wMo(side: Side) -> pin.SE3:
+    """wMo of a hand holding the tray by its handle, palm down: the relative pose of the grasp.
+
+    The hand points forward (x_w = −y_o when the tray is flat in front of Romeo), palm down
+    (z_w = −z_o), its palm centre `GRASP_POINT_w` on the handle's axis.
+    """
+    R_wo = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # columns: o's axes in w
+    handle_w = GRASP_POINT_w
+    # o's origin in w: handle_w − R_wo · oP_handle
+    t_wo = handle_w - R_wo @ tray_oMhandle(side).translation
+    return pin.SE3(R_wo, t_wo)
+
+
+def se3_to_pybullet(M: pin.SE3) -> tuple[list[float], list[float]]:
+    """(position, quat_xyzw) of a pose, as PyBullet takes it."""
+    q = pin.Quaternion(M.rotation)
+    return list(M.translation), [q.x, q.y, q.z, q.w]
+
+
+def pybullet_to_se3(position, quat_xyzw) -> pin.SE3:
+    """A pose from PyBullet's (position, quat_xyzw)."""
+    x, y, z, w = quat_xyzw
+    return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(position, dtype=float))
+
+
+def physics_urdf_text() -> str:
+    """The derived URDF reduced for physics: only `ACTIVE_JOINTS` movable, collisions on the wrists only."""
+    robot = ET.fromstring(romeo_urdf_text().split("\n", 2)[2])
+    for joint in robot.findall("joint"):
+        if joint.get("type") != "fixed" and joint.get("name") not in ACTIVE_JOINTS:
+            joint.set("type", "fixed")
+    for link in robot.findall("link"):
+        if link.get("name") not in _COLLIDING_LINKS:
+            for collision in link.findall("collision"):
+                link.remove(collision)
+    return ET.tostring(robot, encoding="unicode")
+
+
+def _write_variant(text: str, tag: str) -> Path:
+    """Write a URDF variant next to the derived URDF (same folder, so relative paths still work)."""
+    import hashlib
+
+    folder = romeo_urdf_path().parent
+    path = folder / f"romeo-{tag}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
+    if not path.is_file():
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return path
+
+
+def physics_urdf_path() -> Path:
+    """A file holding `physics_urdf_text()`."""
+    return _write_variant(physics_urdf_text(), "physics")
+
+
+@dataclass(frozen=True, slots=True)
+class PhysicsScene:
+    """Ids of what the physics client holds (all poses in t = PyBullet's world)."""
+
+    client: int
+    """PyBullet physics client id (DIRECT)."""
+    robot: int
+    """Body id of Romeo."""
+    joint_index: dict[str, int]
+    """Movable joint name → PyBullet joint index."""
+    link_index: dict[str, int]
+    """Link name → PyBullet link index (−1 for the base), for links kept after merging."""
+    bodies: dict[str, int]
+    """Object name ("table", "floor", "tray", "box", "can") → body id."""
+
+
+def _box(client: int, half, mass: float, position, friction: float = 0.8) -> int:
+    col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
+    body = p.createMultiBody(mass, col, -1, position, physicsClientId=client)
+    p.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=client)
+    return body
+
+
+def _tray(client: int, tMo: pin.SE3) -> int:
+    """The tray: a plate and two handle bars, origin at the picture's centre (frame o, z down)."""
+    L, W, T = TRAY_SIZE
+    shapes = [p.GEOM_BOX, p.GEOM_CYLINDER, p.GEOM_CYLINDER]
+    # pybullet cylinders are along their z: rotate to x_o
+    along_x = [0.0, np.sqrt(0.5), 0.0, np.sqrt(0.5)]
+    col = p.createCollisionShapeArray(
+        shapeTypes=shapes,
+        halfExtents=[[L / 2, W / 2, T / 2], [0, 0, 0], [0, 0, 0]],
+        radii=[0, HANDLE_RADIUS, HANDLE_RADIUS],
+        lengths=[0, HANDLE_LENGTH, HANDLE_LENGTH],
+        collisionFramePositions=[[0, 0, T / 2], [-HANDLE_X, 0, HANDLE_Z], [HANDLE_X, 0, HANDLE_Z]],
+        collisionFrameOrientations=[[0, 0, 0, 1], along_x, along_x],
+        physicsClientId=client,
+    )
+    pos, quat = se3_to_pybullet(tMo)
+    body = p.createMultiBody(TRAY_MASS, col, -1, pos, quat, physicsClientId=client)
+    p.changeDynamics(body, -1, lateralFriction=0.8, physicsClientId=client)
+    return body
+
+
+def default_object_poses(preset: str) -> dict[str, pin.SE3]:
+    """tM of each free object at scene build: box, can (frame o: centre, z up) and tray (picture frame o).
+
+    preset "grasp": box and can in reach on the table, the tray further on the table;
+    preset "maze": box and can pushed to the table's far corners (the tray is put in the hands
+    by `holding.hold_tray`; here it waits on the table).
+    """
+    top = TABLE_TOP_Z
+    tray_flat = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # o: x right, y toward Romeo, z down
+    if preset == "grasp":
+        box = (0.38, -0.16, top + BOX_SIZE[2] / 2)
+        can = (0.38, 0.16, top + CAN_HEIGHT / 2)
+    else:
+        box = (0.78, -0.40, top + BOX_SIZE[2] / 2)
+        can = (0.78, 0.40, top + CAN_HEIGHT / 2)
+    tray = (0.70, 0.0, top + TRAY_SIZE[2] + 0.001)
+    return {"box": pin.SE3(np.eye(3), np.array(box)), "can": pin.SE3(np.eye(3), np.array(can)),
+            "tray": pin.SE3(tray_flat, np.array(tray))}
+
+
+def build_physics(*, physics_hz: float, preset: str) -> PhysicsScene:
+    """A new DIRECT client with gravity, floor, table, box, can, tray and Romeo (joints at 0)."""
+    client = p.connect(p.DIRECT)
+    p.setGravity(0, 0, -9.81, physicsClientId=client)
+    p.setTimeStep(1.0 / physics_hz, physicsClientId=client)
+    p.setPhysicsEngineParameter(numSolverIterations=30, deterministicOverlappingPairs=1, physicsClientId=client)
+    flags = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_MERGE_FIXED_LINKS
+    with quiet_stdout():
+        robot = p.loadURDF(str(physics_urdf_path()), [0, 0, -TORSO_HEIGHT_ABOVE_BASE], useFixedBase=True,
+                           flags=flags, physicsClientId=client)
+    joint_index: dict[str, int] = {}
+    link_index: dict[str, int] = {p.getBodyInfo(robot, physicsClientId=client)[0].decode(): -1}
+    for j in range(p.getNumJoints(robot, physicsClientId=client)):
+        info = p.getJointInfo(robot, j, physicsClientId=client)
+        link_index[info[12].decode()] = j
+        if info[2] != p.JOINT_FIXED:
+            joint_index[info[1].decode()] = j
+    missing = [n for n in ACTIVE_JOINTS if n not in joint_index]
+    assert not missing, f"physics URDF lost joints {missing}"
+    for name, j in joint_index.items():
+        # tiny eye links: keep PyBullet's mass matrix well conditioned
+        dyn = p.getDynamicsInfo(robot, j, physicsClientId=client)
+        if dyn[0] < 0.01:
+            p.changeDynamics(robot, j, mass=0.01, localInertiaDiagonal=[1e-5] * 3, physicsClientId=client)
+        p.changeDynamics(robot, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=client)
+    floor = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client), -1, [0, 0, FLOOR_Z],
+                              physicsClientId=client)
+    cx, cy = TABLE_CENTRE
+    table = _box(client, [TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2, 0.02], 0.0, [cx, cy, TABLE_TOP_Z - 0.02])
+    poses = default_object_poses(preset)
+    box = _box(client, [s / 2 for s in BOX_SIZE], BOX_MASS, poses["box"].translation)
+    can_col = p.createCollisionShape(p.GEOM_CYLINDER, radius=CAN_RADIUS, height=CAN_HEIGHT, physicsClientId=client)
+    can = p.createMultiBody(CAN_MASS, can_col, -1, poses["can"].translation, physicsClientId=client)
+    p.changeDynamics(can, -1, lateralFriction=0.8, physicsClientId=client)
+    tray = _tray(client, poses["tray"])
+    for body in (floor, table):
+        p.changeDynamics(body, -1, lateralFriction=0.8, physicsClientId=client)
+    return PhysicsScene(client=client, robot=robot, joint_index=joint_index, link_index=link_index,
+                        bodies={"floor": floor, "table": table, "box": box, "can": can, "tray": tray})
+
