@@ -123,6 +123,7 @@ class GameEngine:
         self._stamps: list[float] = []
         self._poses: list[np.ndarray] = []
         self._time = float(start_time)
+        self._requested = self._time
         self._t_start: float | None = None
         self._stepped = False
         self._status: Status = "ready"
@@ -166,18 +167,25 @@ class GameEngine:
         """Advance the physics by dt seconds (whole fixed steps; the remainder carries over)."""
         if not (np.isfinite(dt) and dt >= 0):
             raise GameError(f"dt must be ≥ 0 seconds, got {dt!r}")
-        return self.advance_to(self._time + dt)
+        return self.advance_to(self._requested + dt)
 
     def advance_to(self, t: float) -> GameState:
-        """Step the physics in fixed steps until its time reaches t (seconds); return the state."""
+        """Step the physics in fixed steps until its time reaches t (seconds); return the state.
+
+        The physics time is a whole number of steps: it stays within one step below t, and the
+        remainder counts toward the next call.
+        """
+        if not np.isfinite(t):
+            raise GameError(f"the time must be finite seconds, got {t!r}")
         h = self.physics.config.dt
         with self._lock:
+            self._requested = max(self._requested, float(t))
             if not self._stepped:
                 self._stepped = True
                 self._t_start = self._time
                 self._status = "playing"
                 self._events.append(GameEvent(self._time, "start", 0.0))
-            n = int(np.floor((t - self._time) / h + 1e-9))
+            n = int(np.floor((self._requested - self._time) / h + 1e-9))
             for _ in range(max(n, 0)):
                 if self._status == "won":
                     self._time += h
@@ -229,7 +237,7 @@ class GameEngine:
         stop_event = threading.Event()
         with self._lock:
             if not self._stepped:
-                self._time = float(clock())
+                self._time = self._requested = float(clock())
 
         def loop() -> None:
             while not stop_event.is_set():
