@@ -1,7 +1,8 @@
 """The tray picture: detection by keypoints + robust homography, drift-free template tracking, 6-D pose.
 
 Detection (no track): SIFT keypoints of the image matched (ratio test) to keypoints of the
-reference texture, precomputed once at two scales near the imaged one; a homography by
+reference texture, precomputed once at two scales near the imaged one and in foreshortened
+(affine-simulated, as in ASIFT) versions of it; a homography by
 `cv2.findHomography(..., cv2.USAC_MAGSAC)`; it must have ≥ `min_inliers` inliers, map the
 picture to a convex quadrilateral facing the camera. Then one tracking step polishes it.
 
@@ -32,7 +33,15 @@ from servo.vision.detection import Detection, check_image, check_intrinsics
 from servo.vision.pose import reprojection_rms, solve_pnp
 from servo.vision.targets import PlanarPicture
 
+#: (x, y) compressions of the simulated reference views: frontal, tilted about x (rows shrink,
+#: the usual view from Romeo's eye), tilted about y.
+_SIMULATED_TILTS = ((1.0, 1.0), (1.0, 0.6), (1.0, 0.4), (0.6, 1.0))
 _LK = dict(winSize=(15, 15), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> float:
+    """z of the cross product of two 2-D vectors."""
+    return float(a[0] * b[1] - a[1] * b[0])
 
 
 class PlanarTracker:
@@ -72,14 +81,19 @@ class PlanarTracker:
         self._sift = cv2.SIFT_create(nfeatures=600, contrastThreshold=0.03)
         ref_sift = cv2.SIFT_create(nfeatures=2500, contrastThreshold=0.03)
         pts, descs = [], []
+        # keypoints of the reference as seen frontally and foreshortened (affine-simulated views,
+        # as in ASIFT): SIFT is not invariant to the 40–60° tilt of the tray
         for level in (1, 2):
             lvl_img, P = self._pyramid[min(level, len(self._pyramid) - 1)]
-            kps, d = ref_sift.detectAndCompute(lvl_img, None)
-            if d is None:
-                continue
-            uv = np.array([k.pt for k in kps])
-            pts.append(self._apply(P, uv))
-            descs.append(d)
+            for sx, sy in _SIMULATED_TILTS:
+                A = np.diag([sx, sy, 1.0])
+                view = cv2.resize(lvl_img, None, fx=sx, fy=sy, interpolation=cv2.INTER_AREA) if (sx, sy) != (1, 1) else lvl_img
+                kps, d = ref_sift.detectAndCompute(view, None)
+                if d is None:
+                    continue
+                uv = self._apply(np.linalg.inv(A), np.array([k.pt for k in kps]))
+                pts.append(self._apply(P, uv))
+                descs.append(d)
         if not descs:
             raise ServoError("the picture texture has no keypoints: it cannot be detected")
         self._ref_xy = np.vstack(pts)  # (N, 2) plane metres
@@ -149,10 +163,10 @@ class PlanarTracker:
         if np.any(p[:, 2] <= 0):
             return False
         q = p[:, :2] / p[:, 2:3]
-        cross = [np.cross(q[(k + 1) % 4] - q[k], q[(k + 2) % 4] - q[(k + 1) % 4]) for k in range(4)]
+        cross = [_cross2(q[(k + 1) % 4] - q[k], q[(k + 2) % 4] - q[(k + 1) % 4]) for k in range(4)]
         if not (all(x > 0 for x in cross) or all(x < 0 for x in cross)):
             return False
-        area = 0.5 * abs(sum(np.cross(q[k], q[(k + 1) % 4]) for k in range(4)))
+        area = 0.5 * abs(sum(_cross2(q[k], q[(k + 1) % 4]) for k in range(4)))
         return 100.0 < area < 50.0 * shape[0] * shape[1]
 
     # -- tracking -----------------------------------------------------------------------------
@@ -218,7 +232,7 @@ class PlanarTracker:
         """Image pixels per texture pixel (full resolution) near the picture's centre."""
         c = np.array([[0.0, 0.0], [self._T[0, 0], 0.0], [0.0, self._T[1, 1]]])
         q = self._apply(H, c)
-        return float(np.sqrt(abs(np.cross(q[1] - q[0], q[2] - q[0]))))
+        return float(np.sqrt(abs(_cross2(q[1] - q[0], q[2] - q[0]))))
 
 
 __all__ = ["PlanarTracker"]
