@@ -1,0 +1,122 @@
+"""What the maze demo sees: the tray picture and the two hand targets, from the left-eye image.
+
+The tray picture is tracked on the whole image (`servo.vision.planar.PlanarTracker`). Both hands
+carry the same kind of target, so each hand's target is searched in a window around where the
+believed kinematics predict it (tMw(q)·wMh projected with the nominal intrinsics): the window is
+cut from the image and the intrinsics shifted by its corner, which works for any tracker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Literal
+
+import cv2
+import numpy as np
+import pinocchio as pin
+
+from app.robot.romeo import SIDES, Side
+from assets import ASSETS_DIR
+from servo.camera import CameraIntrinsics
+from servo.vision.blobs import FourBlobTracker
+from servo.vision.detection import Detection
+from servo.vision.fiducial import ArucoTracker
+from servo.vision.planar import PlanarTracker
+from servo.vision.targets import hand_target
+
+TargetKind = Literal["blobs", "aruco"]
+
+#: Side of the square window searched around a hand target's predicted pixel (pixels).
+HAND_WINDOW_PX = 110
+
+
+def load_tray_texture() -> np.ndarray:
+    """The tray picture's texture (H, W, 3) BGR, as shipped in `assets/textures/tray_picture.png`."""
+    path = ASSETS_DIR / "textures" / "tray_picture.png"
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise FileNotFoundError(f"cannot read the tray picture {path}")
+    return image
+
+
+def crop_window(intrinsics: CameraIntrinsics, centre_uv: np.ndarray, size: int) -> tuple[int, int, int, int] | None:
+    """(u0, v0, u1, v1) of a size×size window centred on `centre_uv`, kept in the image; None if outside."""
+    u, v = float(centre_uv[0]), float(centre_uv[1])
+    half = size // 2
+    if not (-half < u < intrinsics.width + half and -half < v < intrinsics.height + half):
+        return None
+    u0 = int(np.clip(round(u) - half, 0, max(intrinsics.width - size, 0)))
+    v0 = int(np.clip(round(v) - half, 0, max(intrinsics.height - size, 0)))
+    return u0, v0, min(u0 + size, intrinsics.width), min(v0 + size, intrinsics.height)
+
+
+class MazePerception:
+    """The trackers of the maze demo and their latest results (one instance per control thread)."""
+
+    def __init__(self, intrinsics: CameraIntrinsics, *, target_kind: TargetKind = "blobs",
+                 texture: np.ndarray | None = None) -> None:
+        self.intrinsics = intrinsics
+        self.target_kind = target_kind
+        self.tray = PlanarTracker(load_tray_texture() if texture is None else texture)
+        self.hands: dict[Side, FourBlobTracker | ArucoTracker] = {
+            side: (FourBlobTracker(hand_target("blobs", side)) if target_kind == "blobs"
+                   else ArucoTracker(hand_target("aruco", side)))
+            for side in SIDES
+        }
+        self.last_tray: Detection = Detection.not_found()
+        self.last_hand: dict[Side, Detection] = {side: Detection.not_found() for side in SIDES}
+
+    def reset(self) -> None:
+        """Forget every track."""
+        self.tray.reset()
+        for tracker in self.hands.values():
+            tracker.reset()
+
+    def update_tray(self, image: np.ndarray, stamp: float) -> Detection:
+        """The tray picture in this frame: cMo with o at the picture's centre."""
+        self.last_tray = self.tray.update(image, self.intrinsics, stamp)
+        return self.last_tray
+
+    def update_hand(self, image: np.ndarray, stamp: float, side: Side, predicted_uv: np.ndarray) -> Detection:
+        """The `side` hand's target, searched around `predicted_uv` (pixels): cMh, points in full-image pixels."""
+        window = crop_window(self.intrinsics, predicted_uv, HAND_WINDOW_PX)
+        if window is None:
+            det = Detection.not_found(stamp=stamp)
+        else:
+            u0, v0, u1, v1 = window
+            sub = np.ascontiguousarray(image[v0:v1, u0:u1])
+            K = replace(self.intrinsics, u0=self.intrinsics.u0 - u0, v0=self.intrinsics.v0 - v0,
+                        width=u1 - u0, height=v1 - v0)
+            # the tracker's own frame-to-frame state assumes a fixed window: re-detect in each window
+            self.hands[side].reset()
+            det = self.hands[side].update(sub, K, stamp)
+            if det.found:
+                det = replace(det, points=det.points + np.array([u0, v0], dtype=float))
+        self.last_hand[side] = det
+        return det
+
+
+def draw_detections(image: np.ndarray, intrinsics: CameraIntrinsics, tray: Detection,
+                    hands: dict[Side, Detection]) -> np.ndarray:
+    """A copy of `image` with the tracked targets marked: the tray's frame axes, hand target points."""
+    out = image.copy()
+    if tray.found and tray.cMo is not None:
+        axes = np.array([[0, 0, 0], [0.04, 0, 0], [0, 0.04, 0], [0, 0, -0.04]], dtype=float)
+        X_c = (tray.cMo.rotation @ axes.T).T + tray.cMo.translation
+        if np.all(X_c[:, 2] > 0.02):
+            uv = intrinsics.project(X_c)
+            o = tuple(int(a) for a in uv[0])
+            for k, colour in ((1, (0, 0, 255)), (2, (0, 255, 0)), (3, (255, 0, 0))):
+                cv2.line(out, o, tuple(int(a) for a in uv[k]), colour, 1, cv2.LINE_AA)
+    for det in hands.values():
+        if det.found:
+            for u, v in det.points:
+                cv2.circle(out, (int(round(u)), int(round(v))), 3, (0, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def se3_mean(poses: list[pin.SE3]) -> pin.SE3:
+    """The mean of nearby poses: exp of the mean log6 about the first (for a few calibration samples)."""
+    ref = poses[0]
+    xi = np.mean([pin.log6(ref.inverse() * M).vector for M in poses], axis=0)
+    return ref * pin.exp6(xi)
