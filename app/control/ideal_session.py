@@ -1,0 +1,353 @@
+"""The ideal-tray maze session: no robot, the tray follows the commanded tilt through a lag.
+
+The UI's development backend and the "no robot" mode of `romeo-maze play --no-robot`. It
+implements `app.control.session.MazeSession` like the robot session does, with:
+
+- the tray's tilt following the command through a first-order lag of time constant τ (0.3 s),
+  exactly discretised at the tray's rate h = 1/`tray_rate_hz` (as `game.solve`):
+
+      tilt ← tilt + (1 − e^(−h/τ))·(command − tilt)
+
+- the tray's start pose tMo0 = `app.robot.sim.holding.TRAY_HOLD_tMo` (oMm = I, so tMm = tMo),
+  tilted by `game.engine.tilted_pose`; the eye's pose tMc is that of Romeo's holding posture
+  (`holding_posture()`), fixed: cMm = tMc⁻¹ · tMm;
+- the game engine (`game.engine.GameEngine`) stepped synchronously on the session's clock, and
+  the auto-player (`game.autoplayer.AutoPlayer`) called at the camera rate in "auto" mode;
+- the eye image: the tray picture (`assets/textures/tray_picture.png`) warped by the plane's
+  homography H = K·[r1 r2 t]·S (S: texture pixels → picture metres) at the true cMo, its tracked
+  outline in green, and the AR maze (`game.overlay.draw_maze`).
+
+The clock is the session's own simulation time: `start()` runs it in a thread paced to real time
+(`realtime=True`) or as fast as possible; `advance(dt)` steps it synchronously (tests).
+
+>>> from game.level import parse_level
+>>> level = parse_level('cell = 0.02\\ngrid = \"\"\"\\n#####\\n#S.G#\\n#####\\n\"\"\"')
+>>> session = IdealSession(level, "doc", config=IdealConfig(auto_restart_s=None))
+>>> snap = session.advance(6.0)
+>>> snap.game.status, snap.phase, snap.image.shape
+('won', 'won', (240, 320, 3))
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pinocchio as pin
+
+from app.control.session import BIAS_PRESETS, MazeSession, Mode, Phase, SessionSnapshot, clamp_tilt
+from app.errors import UsageError
+from game.autoplayer import AutoPlayer, PlayerConfig
+from game.engine import GameEngine, tilted_pose
+from game.gravity import Tilt, tilt_rotation
+from game.level import LevelSpec
+from game.overlay import draw_maze
+
+PICTURE_SIZE = (0.24, 0.18)
+"""The tray picture's width (x_o) and depth (y_o), metres."""
+TRAY_SIZE = (0.30, 0.20)
+"""The tray plate's extent along x_o and y_o, metres."""
+BACKGROUND_BGR = (92, 110, 128)
+"""The eye image's background (the table), BGR."""
+MODES: tuple[Mode, ...] = ("auto", "human")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IdealConfig:
+    """How the ideal tray and its clock behave."""
+
+    lag: float = 0.3
+    """Time constant τ of the tray's first-order lag (s, 0 … 2; 0: the tray follows exactly)."""
+    tray_rate_hz: float = 120.0
+    """Rate of the tray update and of the game engine's input (Hz, 30 … 1000)."""
+    camera_rate_hz: float = 15.0
+    """Rate of the eye images, of the auto-player's commands and of the snapshots (Hz, 1 … tray rate)."""
+    tilt_limit: float = PlayerConfig().tilt_limit
+    """Largest tilt about each axis a command may ask (rad, 0.01 … 0.6), as the auto-player's."""
+    auto_restart_s: float | None = 4.0
+    """In "auto" mode, restart the level this long after a win (s); None: stay won."""
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.lag <= 2:
+            raise UsageError(f"lag must be in [0, 2] s, got {self.lag!r}")
+        if not 30 <= self.tray_rate_hz <= 1000:
+            raise UsageError(f"tray_rate_hz must be in [30, 1000] Hz, got {self.tray_rate_hz!r}")
+        if not 1 <= self.camera_rate_hz <= self.tray_rate_hz:
+            raise UsageError(f"camera_rate_hz must be in [1, {self.tray_rate_hz}] Hz, got {self.camera_rate_hz!r}")
+        if not 0.01 <= self.tilt_limit <= 0.6:
+            raise UsageError(f"tilt_limit must be in [0.01, 0.6] rad, got {self.tilt_limit!r}")
+        if self.auto_restart_s is not None and not self.auto_restart_s >= 0:
+            raise UsageError(f"auto_restart_s must be ≥ 0 s or None, got {self.auto_restart_s!r}")
+
+
+def _holding_scene() -> tuple[dict[str, float], pin.SE3, pin.SE3]:
+    """(joint positions by name, tMo0, tMc): Romeo holding the tray flat, looking at it."""
+    from app.robot.model import RomeoModel
+    from app.robot.romeo import CAMERA_FRAME
+    from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture
+
+    q = holding_posture(TRAY_HOLD_tMo)
+    model = RomeoModel.build()
+    data = model.create_data()
+    model.forward(data, model.q_from_dict(q))
+    return q, pin.SE3(TRAY_HOLD_tMo), model.tMf(data, CAMERA_FRAME["left"])
+
+
+def _picture() -> np.ndarray:
+    from assets import ASSETS_DIR
+
+    path = Path(ASSETS_DIR) / "textures" / "tray_picture.png"
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:  # a broken install; a plain picture still shows the maze
+        image = np.full((360, 480, 3), 200, np.uint8)
+    return cv2.resize(image, (480, 360), interpolation=cv2.INTER_AREA)
+
+
+class EyeRenderer:
+    """The synthetic left-eye image of the tray at cMo, by plane homography (a fast, exact pinhole view)."""
+
+    def __init__(self, intrinsics, picture: np.ndarray | None = None):
+        self.intrinsics = intrinsics
+        self.picture = _picture() if picture is None else picture
+        h, w = self.picture.shape[:2]
+        W, D = PICTURE_SIZE
+        #: S (3, 3): texture pixel (u, v, 1) → picture point (x_o, y_o, 1), metres.
+        self.S = np.array([[W / w, 0, W / (2 * w) - W / 2], [0, D / h, D / (2 * h) - D / 2], [0, 0, 1.0]])
+        self.background = np.full((intrinsics.height, intrinsics.width, 3), BACKGROUND_BGR, np.uint8)
+
+    def homography(self, cMo: np.ndarray) -> np.ndarray:
+        """H (3, 3) = K·[r1 r2 t]: picture point (x_o, y_o, 1) (metres) → pixel (homogeneous)."""
+        return self.intrinsics.K @ np.column_stack([cMo[:3, 0], cMo[:3, 1], cMo[:3, 3]])
+
+    def render(self, cMo: np.ndarray) -> np.ndarray:
+        """The BGR image (H, W, 3) uint8 of the tray (plate and picture) seen at cMo (4, 4)."""
+        K = self.intrinsics
+        out = self.background.copy()
+        H = self.homography(cMo)
+        tx, ty = TRAY_SIZE[0] / 2, TRAY_SIZE[1] / 2
+        plate = np.array([[-tx, -ty, 1], [tx, -ty, 1], [tx, ty, 1], [-tx, ty, 1]]) @ H.T
+        if np.all(plate[:, 2] > 1e-3):
+            uv = plate[:, :2] / plate[:, 2:]
+            cv2.fillPoly(out, [np.round(uv * 16).astype(np.int32)], (150, 160, 170), cv2.LINE_AA, shift=4)
+        cv2.warpPerspective(self.picture, H @ self.S, (K.width, K.height), dst=out,
+                            flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_TRANSPARENT)
+        return out
+
+    def mark_tracked(self, image: np.ndarray, cMo: np.ndarray) -> None:
+        """Draw the tracked picture's outline (green) on `image` in place."""
+        W, D = PICTURE_SIZE[0] / 2, PICTURE_SIZE[1] / 2
+        corners = np.array([[-W, -D, 1], [W, -D, 1], [W, D, 1], [-W, D, 1]]) @ self.homography(cMo).T
+        if np.all(corners[:, 2] > 1e-3):
+            uv = np.round(corners[:, :2] / corners[:, 2:] * 16).astype(np.int32)
+            cv2.polylines(image, [uv], True, (60, 220, 60), 1, cv2.LINE_AA, shift=4)
+
+
+class IdealSession(MazeSession):
+    """A maze game on an ideal lagging tray (see the module docstring); thread-safe."""
+
+    def __init__(self, level: LevelSpec, key: str, *, config: IdealConfig | None = None, mode: Mode = "auto"):
+        from app.robot.romeo import LEFT_EYE_INTRINSICS
+
+        self.config = IdealConfig() if config is None else config
+        self._lock = threading.RLock()
+        self._q, self._tMo0, self._tMc = _holding_scene()
+        self._cMt = self._tMc.inverse().homogeneous
+        self._intrinsics = LEFT_EYE_INTRINSICS
+        self._eye = EyeRenderer(self._intrinsics)
+        self._h = 1.0 / self.config.tray_rate_hz
+        self._per_frame = max(1, round(self.config.tray_rate_hz / self.config.camera_rate_hz))
+        self._alpha = 1.0 if self.config.lag == 0 else 1.0 - float(np.exp(-self._h / self.config.lag))
+        self._time = 0.0
+        self._ticks = 0
+        self._mode: Mode = self._check_mode(mode)
+        self._paused = False
+        self._bias = "none"
+        self._human = Tilt(0.0, 0.0)
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._closed = False
+        self._load(level, key)
+        self._snapshot = self._make_snapshot(render=True)
+
+    # --- MazeSession --------------------------------------------------------------------------
+    def snapshot(self) -> SessionSnapshot:
+        """The latest frame (published at the camera rate)."""
+        return self._snapshot
+
+    @staticmethod
+    def _check_mode(mode: str) -> Mode:
+        if mode not in MODES:
+            raise UsageError(f"unknown mode {mode!r}; accepted: {', '.join(MODES)}")
+        return mode  # type: ignore[return-value]
+
+    def set_mode(self, mode: Mode) -> None:
+        """Switch between "auto" and "human"; the person's tilt starts level."""
+        mode = self._check_mode(mode)
+        with self._lock:
+            if mode != self._mode:
+                self._mode, self._human = mode, Tilt(0.0, 0.0)
+                self._auto.reset()
+
+    def set_human_tilt(self, about_x: float, about_y: float) -> None:
+        """The person's desired tilt (rad): non-finite ignored, others clamped to ±tilt_limit."""
+        tilt = clamp_tilt(about_x, about_y, self.config.tilt_limit)
+        if tilt is not None:
+            with self._lock:
+                self._human = tilt
+
+    def restart(self) -> None:
+        """Ball back at the start, falls and clock reset; the tray levels through its lag."""
+        with self._lock:
+            self._engine.restart()
+            self._auto.reset()
+            self._falls_seen, self._won_at = 0, None
+
+    def set_paused(self, paused: bool) -> None:
+        """Pause (tray held still, game clock stopped) or resume."""
+        with self._lock:
+            self._paused = bool(paused)
+
+    def load_level(self, level: LevelSpec, key: str) -> None:
+        """Play `level` (named `key` for best times) from its start."""
+        if not isinstance(level, LevelSpec):
+            raise UsageError(f"load_level needs a LevelSpec, got {type(level).__name__}")
+        with self._lock:
+            self._load(level, str(key))
+
+    def set_bias(self, preset: str, scale: float = 1.0) -> None:
+        """Accept a bias preset; without a robot it changes nothing but the status line."""
+        if preset not in BIAS_PRESETS:
+            raise UsageError(f"unknown bias preset {preset!r}; accepted: {', '.join(BIAS_PRESETS)}")
+        try:
+            scale = float(scale)
+        except (TypeError, ValueError):
+            raise UsageError(f"bias scale must be a number in [0.5, 1.5], got {scale!r}") from None
+        if not 0.5 <= scale <= 1.5:
+            raise UsageError(f"bias scale must be in [0.5, 1.5], got {scale!r}")
+        with self._lock:
+            self._bias = preset
+
+    def close(self) -> None:
+        """Stop the clock thread (no robot to stop); calling it twice is harmless."""
+        self._stop.set()
+        thread, self._thread = self._thread, None
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(2.0)
+        self._closed = True
+
+    # --- clock --------------------------------------------------------------------------------
+    def start(self, *, realtime: bool = True) -> IdealSession:
+        """Run the clock in a thread, paced to real time (or as fast as possible); returns self."""
+        if self._closed:
+            raise UsageError("this session is closed; make a new one")
+        if self._thread is not None:
+            return self
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, args=(realtime,), name="ideal-session", daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self, realtime: bool) -> None:
+        wall0, sim0 = time.perf_counter(), self._time
+        while not self._stop.is_set():
+            self._tick()
+            if realtime:
+                ahead = (self._time - sim0) - (time.perf_counter() - wall0)
+                if ahead > 0:
+                    self._stop.wait(ahead)
+                elif ahead < -0.25:  # too slow: drop the backlog rather than run in a burst
+                    wall0, sim0 = time.perf_counter(), self._time
+
+    def advance(self, dt: float) -> SessionSnapshot:
+        """Step the session synchronously by dt seconds of simulation time; return the latest snapshot."""
+        if not (np.isfinite(dt) and dt >= 0):
+            raise UsageError(f"dt must be ≥ 0 seconds, got {dt!r}")
+        if self._thread is not None:
+            raise UsageError("advance() steps a stopped session; this one runs in a thread")
+        for _ in range(int(round(dt / self._h))):
+            self._tick()
+        return self._snapshot
+
+    # --- internals ----------------------------------------------------------------------------
+    def _load(self, level: LevelSpec, key: str) -> None:
+        self._level, self._key = level, key
+        self._engine = GameEngine(level)
+        self._auto = AutoPlayer(level, PlayerConfig(tilt_limit=self.config.tilt_limit))
+        self._command = Tilt(0.0, 0.0)
+        self._tilt = np.zeros(2)
+        self._falls_seen, self._won_at = 0, None
+
+    def _tick(self) -> None:
+        with self._lock:
+            frame = self._ticks % self._per_frame == 0
+            state = self._engine.state()
+            if state.status == "won":
+                if self._won_at is None:
+                    self._won_at = self._time
+                restart = self.config.auto_restart_s
+                if self._mode == "auto" and restart is not None and self._time - self._won_at >= restart:
+                    self.restart()
+                    state = self._engine.state()
+            if not self._paused:
+                if state.status == "won":
+                    self._command = Tilt(0.0, 0.0)
+                elif self._mode == "human":
+                    self._command = self._human
+                elif frame:
+                    if state.falls != self._falls_seen:
+                        self._falls_seen = state.falls
+                        self._auto.reset()
+                    self._command = self._auto.command(state.ball_m, state.ball_v_m)
+                self._tilt += self._alpha * (np.asarray(self._command) - self._tilt)
+                self._engine.set_tray_pose(self._engine.time, tilted_pose(Tilt(*self._tilt), self._tMo0.homogeneous))
+                self._engine.step(self._h)
+            self._time += self._h
+            self._ticks += 1
+            if frame:
+                self._snapshot = self._make_snapshot(render=True)
+
+    def _make_snapshot(self, *, render: bool) -> SessionSnapshot:
+        tilt = Tilt(float(self._tilt[0]), float(self._tilt[1]))
+        tMm = tilted_pose(tilt, self._tMo0.homogeneous)
+        cMm = self._cMt @ tMm
+        game = self._engine.state()
+        image = None
+        if render:
+            image = self._eye.render(cMm)
+            self._eye.mark_tracked(image, cMm)
+            image = draw_maze(image, cMm, self._intrinsics, self._level, game.ball_m)
+        R_err = tilt_rotation(self._command).T @ tilt_rotation(tilt)
+        phase: Phase = "won" if game.status == "won" else "play"
+        if self._paused:
+            message = "paused"
+        elif phase == "won":
+            message = f"goal in {game.elapsed:.1f} s"
+        else:
+            message = "you play: tilt the tray" if self._mode == "human" else "Romeo plays (ideal tray, no robot)"
+        if self._bias != "none":
+            message += f" · bias {self._bias} (no effect without the robot)"
+        return SessionSnapshot(
+            stamp=self._time,
+            phase=phase,
+            mode=self._mode,
+            paused=self._paused,
+            level=self._level,
+            level_key=self._key,
+            game=game,
+            image=image,
+            intrinsics=self._intrinsics,
+            tilt_command=self._command,
+            tilt_measured=tilt,
+            tilt_limit=self.config.tilt_limit,
+            joint_positions=dict(self._q),
+            joint_velocities={name: 0.0 for name in self._q},
+            task_error_mm=0.0,
+            task_error_deg=float(np.degrees(np.linalg.norm(pin.log3(R_err)))),
+            tMm=tMm,
+            scene={"tray": tMm.copy()},
+            message=message,
+        )
