@@ -1,8 +1,8 @@
 """Romeo's posture holding the tray in front of him, found by inverse kinematics on the true model.
 
-The tray picture o is put flat at `TRAY_HOLD_tMo` (centre 0.42 m in front of the torso, 0.16 m
+The tray picture o is put flat at `TRAY_HOLD_tMo` (centre 0.45 m in front of the torso, 0.20 m
 below it); each wrist w is put where its palm grips its handle (`scene.tray_handle_wMo`), and the
-gaze (neck, head, left eye) points the left-eye camera's optical axis at the picture's centre.
+gaze (neck, head, left eye) points the left-eye camera's optical axis near the picture's centre.
 Each arm is solved by damped least squares on the wrist pose error log6(tMw⁻¹ · tMw*) with a
 null-space term toward the middle of each joint's range (margins for the ±0.3 rad tilts of the
 maze); the gaze by the same law on the picture centre's normalised image coordinates (x, y).
@@ -23,9 +23,12 @@ from app.robot.model import RomeoModel
 from app.robot.romeo import ARM, CAMERA_FRAME, GAZE, SIDES, WRIST_FRAME
 from app.robot.sim import scene
 
-TRAY_HOLD_tMo = pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.42, 0.0, -0.16]))
+TRAY_HOLD_tMo = pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.45, 0.0, -0.20]))
 """tMo of the held tray at the start of the maze: flat, picture upright for the eye (x_o = −y_t)."""
 
+GAZE_OFFSET_t = np.array([0.0, -0.005, 0.0])
+"""Where the left eye looks, from the picture's centre (m, in t): 5 mm to the right, to centre
+the two hands in the image of an eye that sits 3.2 cm left of the head's middle."""
 _GRIP_ROWS = [0, 1, 2, 3, 5]
 """The wrist-pose error's rows a grip constrains: rotation about y_w (the handle's axis) is free."""
 _GAZE_REST = {"NeckYaw": 0.0, "NeckPitch": 0.45, "HeadPitch": 0.1, "HeadRoll": 0.0, "LEyeYaw": 0.0, "LEyePitch": 0.0}
@@ -66,7 +69,7 @@ def _solve(tMo_key: tuple[float, ...]) -> tuple[tuple[str, float], ...]:
     for _ in range(200):
         model.forward(data, q)
         cMt = model.tMf(data, CAMERA_FRAME["left"]).inverse()
-        X = cMt.act(tMo.translation)
+        X = cMt.act(tMo.translation + GAZE_OFFSET_t)
         x, y, Z = X[0] / X[2], X[1] / X[2], X[2]
         L = np.array([[-1 / Z, 0, x / Z, x * y, -(1 + x * x), y], [0, -1 / Z, y / Z, 1 + y * y, -x * y, -x]])
         J = L @ model.frame_jacobian(data, CAMERA_FRAME["left"], GAZE, pin.LOCAL)

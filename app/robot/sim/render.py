@@ -197,8 +197,34 @@ def _person_texture() -> np.ndarray:
     return cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2BGR)
 
 
+def hull_mesh(path: str) -> Path:
+    """The convex hull of a mesh file, as an .obj in the cache folder (made once, with trimesh).
+
+    Romeo's meshes have up to 32 000 triangles; their hulls a few hundred, which TinyRenderer
+    draws an order of magnitude faster. At 0.3–0.5 m from the eye the difference is a few pixels
+    on the fingers' concave sides.
+    """
+    import hashlib
+    import tempfile
+
+    import trimesh
+
+    source = Path(path)
+    digest = hashlib.sha256(f"{source.resolve()}:{source.stat().st_size}".encode()).hexdigest()[:12]
+    folder = Path(tempfile.gettempdir()) / "romeo-maze" / "hulls"
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / f"{source.stem}-{digest}.obj"
+    if not out.is_file():
+        mesh = trimesh.load(str(source), force="mesh")
+        tmp = folder / f".{out.stem}.{id(mesh)}.obj"
+        mesh.convex_hull.export(str(tmp))
+        tmp.replace(out)
+    return out
+
+
 def render_urdf_text() -> str:
-    """The derived URDF for the render client: no collisions, visuals only on `VISIBLE_LINK`s and fingers."""
+    """The derived URDF for the render client: no collisions, visuals only on `VISIBLE_LINK`s and
+    fingers, each mesh replaced by its convex hull (`hull_mesh`)."""
     robot = ET.fromstring(romeo_urdf_text().split("\n", 2)[2])
     for link in robot.findall("link"):
         for collision in link.findall("collision"):
@@ -206,6 +232,8 @@ def render_urdf_text() -> str:
         if not _is_visible_link(link.get("name")):
             for visual in link.findall("visual"):
                 link.remove(visual)
+        for mesh in link.iter("mesh"):
+            mesh.set("filename", str(hull_mesh(mesh.get("filename"))))
     return ET.tostring(robot, encoding="unicode")
 
 

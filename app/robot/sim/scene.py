@@ -13,7 +13,7 @@ Scene layout (metres, in t):
 
     table top        z = -0.30, x ∈ [0.25, 0.85], y ∈ [-0.5, 0.5]   (floor at z = -1.0784)
     box  0.06 × 0.06 × 0.12, can r 0.033 h 0.12   on the table      (grasp preset: in reach)
-    tray 0.30 × 0.20 × 0.012, 0.15 kg, handle bars along x at each end, picture 0.24 × 0.18 on top
+    tray 0.25 × 0.20 × 0.012 plate, 0.15 kg, handle bars along x at each end (0.33 m overall), picture 0.24 × 0.18 on top
     person billboard (astronaut photo, face ≈ 0.2 m) at (1.2, 0.9, 0.1), facing Romeo
 """
 
@@ -44,7 +44,7 @@ TABLE_CENTRE = (0.55, 0.0)
 TABLE_SIZE = (0.60, 1.00)
 """Table top extent along x and y (m)."""
 
-TRAY_SIZE = (0.30, 0.20, 0.012)
+TRAY_SIZE = (0.25, 0.20, 0.012)
 """Tray plate extent along o's x (between the handles), y and thickness (m)."""
 TRAY_MASS = 0.15
 """Tray mass, handles included (kg)."""
@@ -52,7 +52,7 @@ PICTURE_SIZE = (0.24, 0.18)
 """Tray picture extent along x (columns) and y (rows) (m)."""
 HANDLE_RADIUS = 0.012
 """Radius of each handle bar (m)."""
-HANDLE_LENGTH = 0.07
+HANDLE_LENGTH = 0.04
 """Length of each handle bar, protruding along ±x_o from the tray's end (m)."""
 HANDLE_X = TRAY_SIZE[0] / 2 + HANDLE_LENGTH / 2
 """|x_o| of each handle's centre (m); the left hand holds x_o < 0 (Romeo's left is −x_o)."""
@@ -74,13 +74,14 @@ PERSON_SIZE = 0.57
 """Side of the square billboard (m): the astronaut's face is about 0.2 m tall on it."""
 
 HAND_TARGET_wMh: dict[Side, pin.SE3] = {
-    side: pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.045, 0.0, 0.026]))
+    side: pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
+                  np.array([0.045, -0.022 if side == "left" else 0.022, 0.026]))
     for side in SIDES
 }
 """wMh: nominal pose of each hand target h on the back of its hand, in the wrist frame w.
 
 The plate lies 26 mm above the wrist link's origin (the back of the hand, +z_w), 45 mm along
-the hand; h's z axis points into the hand (−z_w), x toward −y_w and y toward −x_w, so that a
+the hand and 22 mm toward the other hand (so that both plates stay in view); h's z axis points into the hand (−z_w), x toward −y_w and y toward −x_w, so that a
 camera above the hand, looking forward and down, sees the plate upright.
 """
 

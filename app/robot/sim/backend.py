@@ -1,0 +1,334 @@
+"""`SimRobot`: Romeo simulated in PyBullet behind the `Robot` interface.
+
+Physics at `physics_hz` (240 Hz) in a DIRECT client (`scene.build_physics`), joints in velocity
+control (PyBullet motors, force capped at `effort_scale` × the URDF's effort limit), the left and
+right eye cameras rendered at `camera_hz` (15 frames/s) from their true optical frames
+(`render.SceneRenderer`), the control loop calling `step_frame()` once per camera frame, i.e.
+physics_hz / camera_hz physics steps. The controller gets the *believed* model and intrinsics
+(`app.robot.bias`); ground truth only through `truth()`.
+
+>>> from app.robot.romeo import LEFT_ARM
+>>> with SimRobot(SimConfig(seed=0, preset="grasp")).start() as robot:
+...     _ = robot.set_joint_velocities(LEFT_ARM[:1], [0.2])
+...     stamp = robot.step_frame()
+...     frame = robot.image("left_eye")
+>>> frame.image.shape, round(stamp, 4)
+((240, 320, 3), 0.0667)
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+import pybullet as p
+
+from app.errors import RobotError
+from app.robot.base import Frame, JointState, Robot, RobotHandle, Side, check_names, check_side, check_vector
+from app.robot.bias import CalibrationBias, believed_intrinsics, believed_model, believed_wMh
+from app.robot.model import RomeoModel
+from app.robot.romeo import ACTIVE_JOINTS, INTRINSICS, SIDES
+from app.robot.sim import scene
+from app.robot.sim.clock import SimClock
+from app.robot.sim.grasp import Grasps, link_pose
+from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture
+from app.robot.sim.render import SceneRenderer
+
+_CAMERA_SIDE: dict[str, Side] = {"left_eye": "left", "right_eye": "right"}
+HAND_CLOSING_SPEED = 2.0
+"""How fast a hand opens or closes (closure units per second: 0.5 s from open to closed)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SimConfig:
+    """Configuration of the simulated Romeo."""
+
+    physics_hz: float = 240.0
+    """Physics steps per simulated second (≥ 240; a multiple of camera_hz)."""
+    camera_hz: float = 15.0
+    """Camera frames per simulated second; the control loop runs once per frame."""
+    seed: int = 0
+    """Seed of the image and encoder noise generator: the same seed gives the same run."""
+    bias: CalibrationBias = field(default_factory=CalibrationBias.none)
+    """What the controller believes wrong (intrinsics, extrinsics, kinematics); the truth is nominal."""
+    image_noise_std: float = 0.0
+    """Standard deviation of additive Gaussian image noise (grey levels, 0…50)."""
+    encoder_noise_std: float = 0.0
+    """Standard deviation of joint-encoder noise (rad, 0…0.05)."""
+    latency_frames: Literal[0, 1] = 0
+    """Camera latency: 1 gives the previous frame's image."""
+    target: Literal["blobs", "aruco"] = "blobs"
+    """Hand targets: the paper's 4-blob target or ArUco markers."""
+    realtime: bool = False
+    """Pace the simulation to the wall clock (interactive); headless runs as fast as possible."""
+    preset: Literal["maze", "grasp"] = "maze"
+    """"maze": the tray held in both hands (holding posture); "grasp": arms free, box and can in reach."""
+    effort_scale: float = 4.0
+    """Joint motor force cap = effort_scale × URDF effort limit (Romeo's geared joints are stiff)."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.physics_hz) and self.physics_hz >= 240):
+            raise RobotError(f"physics_hz must be >= 240, got {self.physics_hz!r}")
+        if not (math.isfinite(self.camera_hz) and 0 < self.camera_hz <= self.physics_hz):
+            raise RobotError(f"camera_hz must be in (0, physics_hz], got {self.camera_hz!r}")
+        ratio = self.physics_hz / self.camera_hz
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise RobotError(f"physics_hz / camera_hz must be an integer, got {self.physics_hz}/{self.camera_hz}")
+        if not isinstance(self.bias, CalibrationBias):
+            raise RobotError(f"bias must be a CalibrationBias, got {type(self.bias).__name__}")
+        if not (0 <= self.image_noise_std <= 50):
+            raise RobotError(f"image_noise_std must be within [0, 50] grey levels, got {self.image_noise_std!r}")
+        if not (0 <= self.encoder_noise_std <= 0.05):
+            raise RobotError(f"encoder_noise_std must be within [0, 0.05] rad, got {self.encoder_noise_std!r}")
+        if self.latency_frames not in (0, 1):
+            raise RobotError(f"latency_frames must be 0 or 1, got {self.latency_frames!r}")
+        if self.target not in ("blobs", "aruco"):
+            raise RobotError(f"target must be 'blobs' or 'aruco', got {self.target!r}")
+        if self.preset not in ("maze", "grasp"):
+            raise RobotError(f"preset must be 'maze' or 'grasp', got {self.preset!r}")
+        if not (0 < self.effort_scale <= 20):
+            raise RobotError(f"effort_scale must be within (0, 20], got {self.effort_scale!r}")
+
+    @property
+    def steps_per_frame(self) -> int:
+        """Physics steps per camera frame."""
+        return int(round(self.physics_hz / self.camera_hz))
+
+
+class SimRobot(Robot):
+    """Romeo in PyBullet (see the module docstring). Use it through `start()`."""
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = config = config if config is not None else SimConfig()
+        self.physics = scene.build_physics(physics_hz=config.physics_hz, preset=config.preset)
+        self.renderer = SceneRenderer(target_kind=config.target)
+        self.clock = SimClock(1.0 / config.physics_hz, realtime=config.realtime)
+        self._rng = np.random.default_rng(config.seed)
+        self._true_model = RomeoModel.build()
+        self._true_data = self._true_model.create_data()
+        self._model = believed_model(config.bias)
+        self._intrinsics = {cam: believed_intrinsics(INTRINSICS[side], config.bias) for cam, side in _CAMERA_SIDE.items()}
+        self._true_intrinsics = {cam: INTRINSICS[side] for cam, side in _CAMERA_SIDE.items()}
+        self._wMh = {s: believed_wMh(scene.HAND_TARGET_wMh[s], config.bias, s).homogeneous for s in SIDES}
+        lim = self._true_model.limits()
+        self._v_max = {n: lim[n][2] for n in ACTIVE_JOINTS}
+        self._q_min = {n: lim[n][0] for n in ACTIVE_JOINTS}
+        self._q_max = {n: lim[n][1] for n in ACTIVE_JOINTS}
+        self._joints = tuple(ACTIVE_JOINTS)
+        self._index = [self.physics.joint_index[n] for n in self._joints]
+        c, robot = self.physics.client, self.physics.robot
+        self._forces = [config.effort_scale * p.getJointInfo(robot, j, physicsClientId=c)[10] for j in self._index]
+        self._command = dict.fromkeys(self._joints, 0.0)
+        self._closure = {s: 0.0 for s in SIDES}
+        self._closing = {s: False for s in SIDES}
+        self.grasps = Grasps(self.physics)
+        self._frames: dict[str, deque[Frame]] = {}
+        self._frame_index = 0
+        self._started = False
+        self._closed = False
+        if config.preset == "maze":
+            self._hold_tray()
+        self._apply_command()
+
+    # ------------------------------------------------------------------ scene set-up
+    def _reset_joints(self, q: dict[str, float]) -> None:
+        c, robot = self.physics.client, self.physics.robot
+        for name, value in q.items():
+            p.resetJointState(robot, self.physics.joint_index[name], value, 0.0, physicsClientId=c)
+
+    def _hold_tray(self) -> None:
+        """Holding posture, tray put in the hands at the handles, both hands closed on them."""
+        self._reset_joints(holding_posture(TRAY_HOLD_tMo))
+        ph = self.physics
+        tMw = link_pose(ph.client, ph.robot, ph.link_index["l_wrist"])
+        tMo = tMw * scene.tray_handle_wMo("left")
+        pos, quat = scene.se3_to_pybullet(tMo)
+        p.resetBasePositionAndOrientation(ph.bodies["tray"], pos, quat, physicsClientId=ph.client)
+        p.resetBaseVelocity(ph.bodies["tray"], [0, 0, 0], [0, 0, 0], physicsClientId=ph.client)
+        for side in SIDES:
+            self._closure[side] = 1.0
+            self._closing[side] = True
+            if self.grasps.close(side) != "tray":  # pragma: no cover - posture invariant
+                raise RobotError(f"holding posture: the {side} hand is not at its handle")
+
+    # ------------------------------------------------------------------ Robot: description
+    @property
+    def joints(self) -> tuple[str, ...]:
+        return self._joints
+
+    @property
+    def cameras(self) -> tuple[str, ...]:
+        return tuple(_CAMERA_SIDE)
+
+    def velocity_limits(self, names: Sequence[str]) -> np.ndarray:
+        names = self._names(names)
+        return np.array([self._v_max[n] for n in names])
+
+    def position_limits(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        names = self._names(names)
+        return np.array([self._q_min[n] for n in names]), np.array([self._q_max[n] for n in names])
+
+    def intrinsics(self, camera: str) -> object:
+        return self._intrinsics[self._camera(camera)]
+
+    def model(self) -> RomeoModel:
+        return self._model
+
+    def hand_target_pose(self, side: Side) -> np.ndarray:
+        return self._wMh[self._side(side)].copy()
+
+    # ------------------------------------------------------------------ validation (stops first)
+    def _fail(self, exc: RobotError) -> RobotError:
+        self.stop()
+        return exc
+
+    def _names(self, names: Sequence[str]) -> tuple[str, ...]:
+        try:
+            return check_names(names, self._joints, "joint")
+        except RobotError as exc:
+            raise self._fail(exc) from None
+
+    def _camera(self, camera: str) -> str:
+        if camera not in _CAMERA_SIDE:
+            raise self._fail(RobotError(f"unknown camera {camera!r}; accepted: {list(_CAMERA_SIDE)}"))
+        return camera
+
+    def _side(self, side: str) -> Side:
+        try:
+            return check_side(side)
+        except RobotError as exc:
+            raise self._fail(exc) from None
+
+    # ------------------------------------------------------------------ Robot: sensing
+    def _true_q(self) -> dict[str, float]:
+        states = p.getJointStates(self.physics.robot, self._index, physicsClientId=self.physics.client)
+        return {n: s[0] for n, s in zip(self._joints, states)}
+
+    def _true_tMc(self, camera: str) -> pin.SE3:
+        m, d = self._true_model, self._true_data
+        m.forward(d, m.q_from_dict(self._true_q()))
+        return m.tMf(d, scene.CAMERA_FRAMES[camera])
+
+    def joint_state(self, names: Sequence[str]) -> JointState:
+        names = self._names(names)
+        states = p.getJointStates(self.physics.robot, [self.physics.joint_index[n] for n in names],
+                                  physicsClientId=self.physics.client)
+        q = np.array([s[0] for s in states])
+        q_dot = np.array([s[1] for s in states])
+        if self.config.encoder_noise_std > 0:
+            q = q + self._rng.normal(0.0, self.config.encoder_noise_std, q.shape)
+        q.flags.writeable = False
+        q_dot.flags.writeable = False
+        return JointState(names=names, q=q, q_dot=q_dot, stamp=self.clock.time())
+
+    def _render(self, camera: str) -> np.ndarray:
+        ph = self.physics
+        poses = {name: link_pose(ph.client, ph.bodies[name], -1) for name in ("tray", "box", "can")}
+        self.renderer.set_state(self._true_q(), dict(self._closure), poses)
+        image = self.renderer.render(self._true_tMc(camera), self._true_intrinsics[camera])
+        if self.config.image_noise_std > 0:
+            noise = self._rng.normal(0.0, self.config.image_noise_std, image.shape)
+            image = np.clip(image + noise, 0, 255).astype(np.uint8)
+        image.flags.writeable = False
+        return image
+
+    def _capture(self, camera: str) -> Frame:
+        """The image of the current state, rendered once per frame index."""
+        queue = self._frames.setdefault(camera, deque(maxlen=2))
+        if not queue or queue[-1].index != self._frame_index:
+            queue.append(Frame(image=self._render(camera), stamp=self.clock.time(), camera=camera,
+                               index=self._frame_index))
+        return queue[-1]
+
+    def image(self, camera: str) -> Frame:
+        camera = self._camera(camera)
+        latest = self._capture(camera)
+        if self.config.latency_frames == 1:
+            queue = self._frames[camera]
+            return queue[0] if len(queue) == 2 else latest
+        return latest
+
+    # ------------------------------------------------------------------ Robot: acting
+    def set_joint_velocities(self, names: Sequence[str], q_dot) -> np.ndarray:
+        names = self._names(names)
+        try:
+            v = check_vector(q_dot, len(names), "joint velocities")
+        except RobotError as exc:
+            raise self._fail(exc) from None
+        v_max = np.array([self._v_max[n] for n in names])
+        v = np.clip(v, -v_max, v_max)
+        for n, value in zip(names, v):
+            self._command[n] = float(value)
+        self._apply_command()
+        return v
+
+    def _apply_command(self) -> None:
+        p.setJointMotorControlArray(self.physics.robot, self._index, p.VELOCITY_CONTROL,
+                                    targetVelocities=[self._command[n] for n in self._joints],
+                                    forces=self._forces, physicsClientId=self.physics.client)
+
+    def stop(self) -> None:
+        for n in self._joints:
+            self._command[n] = 0.0
+        if not self._closed:
+            self._apply_command()
+
+    def set_hand(self, side: Side, closed: bool) -> None:
+        side = self._side(side)
+        self._closing[side] = bool(closed)
+        if not closed:
+            self.grasps.open(side)
+
+    # ------------------------------------------------------------------ Robot: time
+    def time(self) -> float:
+        return self.clock.time()
+
+    def step_physics(self) -> None:
+        """One physics step (1/physics_hz s): hands, motors, contacts, grasps and their slip."""
+        dt = self.clock.dt
+        for side in SIDES:
+            target = 1.0 if self._closing[side] else 0.0
+            before = self._closure[side]
+            self._closure[side] = float(np.clip(before + np.sign(target - before) * HAND_CLOSING_SPEED * dt, 0, 1))
+            if self._closing[side] and self._closure[side] >= 1.0 and before < 1.0:
+                self.grasps.close(side)
+        p.stepSimulation(physicsClientId=self.physics.client)
+        self.grasps.after_step()
+        self.clock.advance(1)
+
+    def step_frame(self) -> float:
+        for _ in range(self.config.steps_per_frame):
+            self.step_physics()
+        self._frame_index += 1
+        return self.clock.time()
+
+    # ------------------------------------------------------------------ life cycle
+    def start(self) -> RobotHandle:
+        self._started = True
+        return RobotHandle(self)
+
+    def shutdown(self) -> None:
+        if self._closed:
+            return
+        self.stop()
+        self._closed = True
+        if p.isConnected(self.physics.client):
+            p.disconnect(self.physics.client)
+        self.renderer.close()
+
+    def truth(self):
+        """Ground truth (`app.robot.sim.truth.SimTruth`), for tests and evaluation only."""
+        from app.robot.sim.truth import SimTruth
+
+        return SimTruth(self)
+
+    def __del__(self) -> None:  # release PyBullet clients of forgotten robots
+        try:
+            self.shutdown()
+        except Exception:
+            pass
