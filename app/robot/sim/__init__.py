@@ -13,6 +13,11 @@ Modules: `scene` (layout, physics client), `render` (eye images), `holding` (tra
 posture), `grasp` (constraints, internal force, slip), `clock`, `truth`, `backend` (SimRobot).
 """
 
+from app.robot.sim.quiet import quiet_stdout
+
+with quiet_stdout():  # PyBullet prints its build time on import
+    import pybullet  # noqa: F401
+
 from app.robot.sim.backend import SimConfig as SimConfig
 from app.robot.sim.backend import SimRobot as SimRobot
 from app.robot.sim.truth import SimTruth as SimTruth

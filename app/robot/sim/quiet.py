@@ -3,8 +3,18 @@
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
+
+_LIBC = ctypes.CDLL(None)
+
+
+def _flush_c_stdout() -> None:
+    try:
+        _LIBC.fflush(None)
+    except Exception:  # pragma: no cover - no libc symbol
+        pass
 
 
 @contextlib.contextmanager
@@ -21,6 +31,7 @@ def quiet_stdout():
         with open(os.devnull, "w") as devnull:
             os.dup2(devnull.fileno(), fd)
             yield
+            _flush_c_stdout()
     finally:
         os.dup2(saved, fd)
         os.close(saved)

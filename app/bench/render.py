@@ -1,0 +1,60 @@
+"""`romeo-maze bench render`: cost of the simulation's eye camera and physics.
+
+Figures (median over the repetitions, ms): `render_ms_median` (one left-eye 320×240 frame,
+`SceneRenderer.render`), `physics_step_ms_median` (one 1/240 s physics step with the tray held
+in both hands), `frame_ms_median` (a whole camera frame: 16 physics steps + one render, i.e.
+`step_frame()` + `image("left_eye")`), and `tiny_renderer_ms_median` (the TinyRenderer part of
+a render). The loop budget is ≥ 60 frames per wall second, i.e. frame_ms ≤ 16.7.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def run(quick: bool = False) -> dict:
+    import pybullet as p
+
+    from app.robot.sim.backend import SimConfig, SimRobot
+    from app.robot.sim.render import gl_projection, gl_view
+
+    n = 5 if quick else 60
+    sim = SimRobot(SimConfig(seed=0, preset="maze"))
+    try:
+        sim.step_frame()
+        sim.image("left_eye")
+        steps, renders, frames, tiny = [], [], [], []
+        K = sim._true_intrinsics["left_eye"]
+        for _ in range(n):
+            t0 = time.perf_counter()
+            sim.step_physics()
+            steps.append(time.perf_counter() - t0)
+        for _ in range(n):
+            tMc = sim._true_tMc("left_eye")
+            t0 = time.perf_counter()
+            sim.renderer.render(tMc, K)
+            renders.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            p.getCameraImage(K.width, K.height, gl_view(tMc), gl_projection(K), renderer=p.ER_TINY_RENDERER,
+                             shadow=0, flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=sim.renderer.client)
+            tiny.append(time.perf_counter() - t0)
+        for _ in range(n):
+            t0 = time.perf_counter()
+            sim.step_frame()
+            sim.image("left_eye")
+            frames.append(time.perf_counter() - t0)
+    finally:
+        sim.shutdown()
+    ms = lambda xs: round(float(np.median(xs)) * 1000.0, 3)  # noqa: E731
+    return {
+        "render_ms_median": ms(renders),
+        "tiny_renderer_ms_median": ms(tiny),
+        "physics_step_ms_median": ms(steps),
+        "frame_ms_median": ms(frames),
+        "steps_per_frame": 16,
+        "image_width": K.width,
+        "image_height": K.height,
+        "repetitions": n,
+    }
