@@ -157,9 +157,9 @@ class MazeDemo:
         self._q_idx = model.indices(model.joint_names)
         self._arm_idx = {side: model.indices(ARM[side]) for side in SIDES}
         self._gaze_idx = model.indices(GAZE)
-        self._limits = {side: JointLimits(model.q_min(ARM[side]), model.q_max(ARM[side]), rho=self.config.rho)
+        self._limits = {side: JointLimits(q_min=model.q_min(ARM[side]), q_max=model.q_max(ARM[side]), rho=self.config.rho)
                         for side in SIDES}
-        self._gaze_limits = JointLimits(model.q_min(GAZE), model.q_max(GAZE), rho=self.config.rho)
+        self._gaze_limits = JointLimits(q_min=model.q_min(GAZE), q_max=model.q_max(GAZE), rho=self.config.rho)
         self.v_max = np.concatenate([model.v_max(ARM["left"]), model.v_max(ARM["right"]), model.v_max(GAZE)])
         self.player_config = PlayerConfig(tilt_limit=self.config.tilt_limit) if player is None else player
         self.load_level(level)

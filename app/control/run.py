@@ -1,0 +1,196 @@
+"""A headless maze run: simulated Romeo, vision in the loop, the game engine thread; and its summary.
+
+`run_maze(config)` builds the PyBullet robot with the requested calibration bias, runs the
+control thread's sequence (`app.control.maze_demo.MazeDemo`) once per camera frame, as fast as the
+machine allows on the simulation clock, and returns a `MazeRunResult`. The controller gets only
+what the `Robot` interface gives (images, encoders, the believed model); the simulator's ground
+truth is read here for evaluation only (internal force of the tray's closed chain, true tray pose).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from app.control.maze_demo import MazeDemo, MazeDemoConfig, SlaveScheme
+from app.control.perception import MazePerception
+from app.control.recorder import Recorder
+from app.robot.bias import CalibrationBias
+from app.robot.romeo import SIDES
+from app.robot.sim.backend import SimConfig, SimRobot
+from game.level import LevelSpec
+
+CAMERA = "left_eye"
+
+
+def make_bias(preset: str, scale: float = 1.0) -> CalibrationBias:
+    """The named calibration bias: "none", or "paper" times `scale`."""
+    from app.errors import UsageError
+
+    if preset == "none":
+        return CalibrationBias.none()
+    if preset == "paper":
+        if not (np.isfinite(scale) and 0.0 <= scale <= 3.0):
+            raise UsageError(f"--bias-scale must be in [0, 3], got {scale!r}")
+        return CalibrationBias.paper(scale=scale) if scale > 0 else CalibrationBias.none()
+    raise UsageError(f"unknown bias preset {preset!r}; accepted: none, paper")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MazeRunConfig:
+    """What to run (see `run_maze`)."""
+
+    level: LevelSpec
+    """The level to play."""
+    bias: str = "paper"
+    """Calibration bias preset: "none" or "paper"."""
+    bias_scale: float = 1.0
+    """Scale of the paper bias."""
+    seed: int = 0
+    """Seed of the simulation's noise."""
+    target: Literal["blobs", "aruco"] = "blobs"
+    """Hand targets: the paper's 4 blobs or ArUco markers."""
+    scheme: SlaveScheme = "master_slave"
+    """Dual-arm scheme: eq. (16) master/slave, or two independent PBVS (the comparison)."""
+    max_sim_time_s: float = 200.0
+    """The run stops (unsolved) after this much simulated time (s)."""
+    occlusion: tuple[float, float] | None = None
+    """(start, duration) in seconds of game time: the camera sees nothing (covered) meanwhile."""
+    stop_when_won: bool = False
+    """Stop at the goal instead of returning the tray to the start pose."""
+    record: Path | None = None
+    """Folder for plots (PNG) and the AR camera view (GIF), or None."""
+    image_noise_std: float = 1.0
+    """Image noise (grey levels, std)."""
+    encoder_noise_std: float = 0.0002
+    """Joint encoder noise (rad, std)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MazeRunResult:
+    """The summary of a run (JSON-ready via `as_dict`)."""
+
+    level: str
+    solved: bool
+    sim_time_s: float
+    """Simulated time of the whole run (s)."""
+    game_time_s: float | None
+    """Time from the game's start to the goal (s), None if unsolved."""
+    wall_time_s: float
+    loop_hz: float
+    """Control iterations per wall-clock second."""
+    iterations: int
+    falls: int
+    start_pose_error_mm: float | None
+    """Translation error of the dual-arm PBVS when the start pose was reached (mm, vision)."""
+    start_pose_error_deg: float | None
+    """Rotation error then (deg, vision)."""
+    start_pose_truth_error_deg: float | None
+    """True tilt of the tray from horizontal at that moment (deg, ground truth: evaluation only)."""
+    max_internal_force_n: float
+    """Largest internal force of the tray's closed chain during the run (N, ground truth)."""
+    tray_dropped: bool
+    """Whether a hand lost its grip on the tray (slip)."""
+    min_joint_limit_margin_rad: float
+    """Smallest distance of any commanded joint to its limits over the run (rad, encoders)."""
+    track_losses: int
+    """How many times the picture's track was lost."""
+    phase: str
+    """The phase the run ended in."""
+    failure: str | None = None
+    """Why the sequence stopped, if it did."""
+    bias: str = "paper"
+    scheme: str = "master_slave"
+    files: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None) -> MazeRunResult:
+    """Play `config.level` with simulated Romeo, vision in the loop; see the module docstring."""
+    bias = make_bias(config.bias, config.bias_scale)
+    sim = SimRobot(SimConfig(seed=config.seed, bias=bias, target=config.target,
+                             image_noise_std=config.image_noise_std, encoder_noise_std=config.encoder_noise_std))
+    truth = sim.truth()  # evaluation only: never handed to the controller
+    demo_config = demo_config or MazeDemoConfig(scheme=config.scheme)
+    if demo_config.scheme != config.scheme:
+        from dataclasses import replace
+
+        demo_config = replace(demo_config, scheme=config.scheme)
+    recorder = Recorder() if config.record is not None else None
+    wall0 = time.perf_counter()
+    iterations = 0
+    margin = np.inf
+    start_truth_deg = None
+    with sim.start() as robot:
+        model = robot.model()
+        intrinsics = robot.intrinsics(CAMERA)
+        wMh = {side: pin.SE3(robot.hand_target_pose(side)) for side in SIDES}
+        demo = MazeDemo(model, wMh, MazePerception(intrinsics, target_kind=config.target), config.level, demo_config)
+        names = demo.names
+        q_min, q_max = robot.position_limits(names)
+        try:
+            while robot.time() < config.max_sim_time_s:
+                stamp = robot.step_frame()
+                frame = robot.image(CAMERA)
+                if config.occlusion is not None and demo.phase in ("play", "lost"):
+                    t0, dur = config.occlusion
+                    if t0 <= demo.game_clock <= t0 + dur:
+                        frame = frame._replace(image=np.full_like(frame.image, 40))
+                joints = robot.joint_state(model.joint_names)
+                out = demo.step(frame, joints)
+                robot.set_joint_velocities(out.names, out.q_dot)
+                iterations += 1
+                q = dict(zip(joints.names, joints.q))
+                qv = np.array([q[n] for n in names])
+                margin = min(margin, float(np.min(np.minimum(qv - q_min, q_max - qv))))
+                if iterations == 3:
+                    truth.reset_max_internal_force()  # the grasps settle in the first frames
+                if start_truth_deg is None and demo.start_pose_error is not None:
+                    z_o = truth.tMo("tray").rotation[:, 2]
+                    start_truth_deg = float(np.degrees(np.arccos(np.clip(-z_o[2], -1.0, 1.0))))
+                if recorder is not None:
+                    recorder.add(stamp, demo, out, frame, truth.internal_force())
+                if demo.failed or out.phase == "done" or (config.stop_when_won and out.phase in ("won", "returning")):
+                    break
+                if truth.broken_grasps():
+                    demo.failed = "the tray slipped out of a hand"
+                    break
+        finally:
+            robot.stop()
+            demo.close()
+    wall = time.perf_counter() - wall0
+    game = demo.game_state
+    solved = game is not None and game.status == "won"
+    files: list[str] = []
+    if recorder is not None and config.record is not None:
+        files = recorder.write(Path(config.record), config.level)
+    err = demo.start_pose_error
+    return MazeRunResult(
+        level=config.level.name,
+        solved=bool(solved),
+        sim_time_s=float(sim.time()),
+        game_time_s=float(game.elapsed) if solved else None,
+        wall_time_s=wall,
+        loop_hz=iterations / wall if wall > 0 else 0.0,
+        iterations=iterations,
+        falls=int(game.falls) if game is not None else 0,
+        start_pose_error_mm=None if err is None else 1000.0 * err[0],
+        start_pose_error_deg=None if err is None else float(np.degrees(err[1])),
+        start_pose_truth_error_deg=start_truth_deg,
+        max_internal_force_n=float(truth.max_internal_force()),
+        tray_dropped=bool(truth.broken_grasps()),
+        min_joint_limit_margin_rad=float(margin),
+        track_losses=demo.track_losses,
+        phase=demo.phase,
+        failure=demo.failed,
+        bias=config.bias if config.bias_scale != 0 else "none",
+        scheme=config.scheme,
+        files=files,
+    )
