@@ -18,6 +18,8 @@ array([ 0. , -0.1,  0. ,  0. ,  0. ,  1. ])
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -44,6 +46,20 @@ def check_array(x: object, shape: tuple[int | None, ...], name: str) -> np.ndarr
     return a
 
 
+def shaped_array(x: object, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+    """`x` as a float array of `shape` (None: any size), not checked for finiteness; else `ServoError`.
+
+    For factors whose product is checked once (`servo.tasks.task.check_jacobian_product`).
+    """
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ServoError(f"{name} must be a numeric array of shape {_shape_str(shape)}, got {type(x).__name__}") from None
+    if a.shape != shape and (a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape))):
+        raise ServoError(f"{name} must have shape {_shape_str(shape)}, got {a.shape}")
+    return a
+
+
 def check_positive(x: float, name: str, *, allow_zero: bool = False) -> float:
     """`x` as a finite float > 0 (≥ 0 with `allow_zero`); else `ServoError`."""
     try:
@@ -63,33 +79,53 @@ def _shape_str(shape: tuple[int | None, ...]) -> str:
 def check_rotation(R: object, name: str = "R") -> np.ndarray:
     """`R` as a 3×3 rotation matrix (orthonormal, det = +1 within `RIGID_TOLERANCE`); else `ServoError`."""
     R = check_array(R, (3, 3), name)
-    if np.abs(R.T @ R - np.eye(3)).max() > RIGID_TOLERANCE:
-        raise ServoError(f"{name} is not orthonormal (RᵀR ≠ I): {R.tolist()}")
-    r = R.ravel().tolist()
-    det = (
-        r[0] * (r[4] * r[8] - r[5] * r[7])
-        - r[1] * (r[3] * r[8] - r[5] * r[6])
-        + r[2] * (r[3] * r[7] - r[4] * r[6])
-    )
+    _check_rotation_floats(R.ravel().tolist(), 3, name)
+    return R
+
+
+def _check_rotation_floats(r: list[float], stride: int, name: str) -> None:
+    """Orthonormality and det = +1 of the 3×3 block of the row-major floats r (row stride `stride`)."""
+    a0, a1, a2 = r[0:3]
+    b0, b1, b2 = r[stride : stride + 3]
+    c0, c1, c2 = r[2 * stride : 2 * stride + 3]
+    tol = RIGID_TOLERANCE
+    if (
+        abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0) > tol
+        or abs(b0 * b0 + b1 * b1 + b2 * b2 - 1.0) > tol
+        or abs(c0 * c0 + c1 * c1 + c2 * c2 - 1.0) > tol
+        or abs(a0 * b0 + a1 * b1 + a2 * b2) > tol
+        or abs(a0 * c0 + a1 * c1 + a2 * c2) > tol
+        or abs(b0 * c0 + b1 * c1 + b2 * c2) > tol
+    ):
+        rows = [[a0, a1, a2], [b0, b1, b2], [c0, c1, c2]]
+        raise ServoError(f"{name} is not orthonormal (RᵀR ≠ I within {tol}): {rows}")
+    det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
     if det < 0:
         raise ServoError(f"{name} is a reflection (det = {det:.3f}), not a rotation")
-    return R
 
 
 def as_homogeneous(aMb: object, name: str = "aMb") -> np.ndarray:
     """A rigid transform (4×4 array or `pin.SE3`) as a validated 4×4 float array; else `ServoError`.
 
-    Accepted: finite, rotation block orthonormal with det = +1, last row (0, 0, 0, 1).
+    Accepted: finite, rotation block orthonormal with det = +1, last row (0, 0, 0, 1), all within
+    `RIGID_TOLERANCE`.
     """
     if isinstance(aMb, pin.SE3):
         M = aMb.homogeneous
-        if not np.isfinite(M).all():
-            raise ServoError(f"{name} must be finite, got {M.tolist()}")
     else:
-        M = check_array(aMb, (4, 4), name)
-        if np.abs(M[3] - (0.0, 0.0, 0.0, 1.0)).max() > RIGID_TOLERANCE:
-            raise ServoError(f"{name} is not a rigid transform: last row must be (0, 0, 0, 1), got {M[3].tolist()}")
-    check_rotation(M[:3, :3], f"{name}[:3, :3]")
+        try:
+            M = np.asarray(aMb, dtype=float)
+        except (TypeError, ValueError):
+            raise ServoError(f"{name} must be a 4×4 rigid transform or pin.SE3, got {type(aMb).__name__}") from None
+        if M.shape != (4, 4):
+            raise ServoError(f"{name} must have shape (4, 4) (a rigid transform), got {M.shape}")
+    r = M.ravel().tolist()
+    if not math.isfinite(sum(r)):
+        raise ServoError(f"{name} must be finite, got {M.tolist()}")
+    tol = RIGID_TOLERANCE
+    if abs(r[12]) > tol or abs(r[13]) > tol or abs(r[14]) > tol or abs(r[15] - 1.0) > tol:
+        raise ServoError(f"{name} is not a rigid transform: last row must be (0, 0, 0, 1), got {r[12:]}")
+    _check_rotation_floats(r, 4, f"{name}[:3, :3]")
     return M
 
 

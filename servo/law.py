@@ -53,17 +53,46 @@ def _pinv(J: np.ndarray, threshold: float = SV_THRESHOLD) -> np.ndarray:
     k, n = J.shape
     wide = k <= n
     A = J @ J.T if wide else J.T @ J
-    w, U = np.linalg.eigh(A)  # ascending eigenvalues σ_i²
-    w_max = w[-1]
+    w, U = _eigh(A)  # ascending eigenvalues σ_i²
+    wl = w.tolist()
+    w_max = wl[-1]
     if not w_max > 0.0:
-        return np.zeros((n, k))
-    keep = w > (threshold * threshold) * w_max
-    if w[keep][0] < _EIG_CONDITION * w_max:
-        return _pinv_svd(J, threshold)
-    inv = np.where(keep, 1.0 / np.where(keep, w, 1.0), 0.0)
-    if wide:
-        return J.T @ ((U * inv) @ U.T)
-    return ((U * inv) @ U.T) @ J.T
+        if math.isfinite(w_max):
+            return np.zeros((n, k))
+        return _pinv_svd(J, threshold)  # eigh failed (NaN): the SVD raises or answers
+    if wl[0] >= _EIG_CONDITION * w_max:  # full rank, well conditioned: the common case
+        B = (U / w) @ U.T
+    else:
+        cut = (threshold * threshold) * w_max
+        kept = [x for x in wl if x > cut]
+        if kept[0] < _EIG_CONDITION * w_max:
+            return _pinv_svd(J, threshold)
+        B = (U * [1.0 / x if x > cut else 0.0 for x in wl]) @ U.T
+    return J.T @ B if wide else B @ J.T
+
+
+def _eigh_public(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return np.linalg.eigh(A)
+
+
+def _select_eigh():
+    """numpy's LAPACK eigh gufunc without its Python wrapper (half the time on 6×6) if it is
+    there and agrees with `np.linalg.eigh`; otherwise the public function."""
+    try:
+        from numpy.linalg import _umath_linalg
+
+        raw = _umath_linalg.eigh_lo
+        A = np.array([[2.0, 1.0], [1.0, 3.0]])
+        w, U = raw(A)
+        w_ref, _ = np.linalg.eigh(A)
+        if np.allclose(w, w_ref) and np.allclose(U @ np.diag(w) @ U.T, A):
+            return raw
+    except Exception:  # noqa: BLE001 - any failure: use the public function
+        pass
+    return _eigh_public
+
+
+_eigh = _select_eigh()
 
 
 def _pinv_svd(J: np.ndarray, threshold: float) -> np.ndarray:
@@ -170,7 +199,7 @@ def _control_law(
 ) -> tuple[np.ndarray, float]:
     """(q̇, λ) of `control_law`, unchecked, given J⁺."""
     J_pinv_e = J_pinv @ e
-    lam = float(gain(float(np.abs(J_pinv_e).max())))
+    lam = float(gain(max(map(abs, J_pinv_e.tolist()))))
     q_dot = -lam * J_pinv_e
     if de_dt is not None:
         q_dot -= J_pinv @ de_dt

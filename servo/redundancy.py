@@ -63,18 +63,31 @@ def _large_projection_operator(
     J: np.ndarray, e: np.ndarray, e0: float, e1: float, J_pinv: np.ndarray | None
 ) -> np.ndarray:
     n = J.shape[1]
-    sigma = projection_sigmoid(float(math.sqrt(e @ e)), e0, e1)
-    P = np.eye(n)
+    sigma = projection_sigmoid(math.sqrt(float(e @ e)), e0, e1)
+    P = _identity(n)
     if sigma < 1.0:
         if J_pinv is None:
             J_pinv = _pinv(J)
-        P -= (1.0 - sigma) * (J_pinv @ J)
+        P = P - (J_pinv @ J if sigma == 0.0 else (1.0 - sigma) * (J_pinv @ J))
     if sigma > 0.0:
         g = J.T @ e
         gg = float(g @ g)
         if gg > 1e-24:
-            P -= (sigma / gg) * np.outer(g, g)
-    return P
+            P = P - (sigma / gg) * (g[:, None] * g)
+    return P if P.flags.writeable else P.copy()
+
+
+_IDENTITIES: dict[int, np.ndarray] = {}
+
+
+def _identity(n: int) -> np.ndarray:
+    """A cached, read-only n×n identity."""
+    I = _IDENTITIES.get(n)
+    if I is None:
+        I = np.eye(n)
+        I.setflags(write=False)
+        _IDENTITIES[n] = I
+    return I
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

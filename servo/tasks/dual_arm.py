@@ -28,10 +28,10 @@ from servo.errors import ServoError
 from servo.features.cylinder import cylinder_error
 from servo.features.pbvs import pose_error
 from servo.gain import Gain
-from servo.geometry import as_homogeneous, as_se3, check_array
+from servo.geometry import as_homogeneous, as_se3, shaped_array
 from servo.law import ContinuityTerm, _pinv
-from servo.redundancy import JointLimits, _joint_limit_avoidance
-from servo.tasks.task import _task_velocity
+from servo.redundancy import JointLimits, _identity, _joint_limit_avoidance
+from servo.tasks.task import _task_velocity, check_jacobian_product, check_options
 
 
 class DualArmCommand(NamedTuple):
@@ -88,34 +88,23 @@ def master_slave_velocities(
         raise ServoError(f"feature must be 'pose' or 'cylinder', got {feature!r}")
     if check:
         odMo = as_homogeneous(odMo, "odMo")
-        oVw_master = check_array(oVw_master, (6, 6), "oVw_master")
-        oVw_slave = check_array(oVw_slave, (6, 6), "oVw_slave")
-        wJw_master = check_array(wJw_master, (6, None), "wJw_master")
-        wJw_slave = check_array(wJw_slave, (6, None), "wJw_slave")
-        n_m, n_s = wJw_master.shape[1], wJw_slave.shape[1]
-        for q, limits, n, side in ((q_master, limits_master, n_m, "master"), (q_slave, limits_slave, n_s, "slave")):
-            if limits is not None:
-                if q is None:
-                    raise ServoError(f"joint-limit avoidance of the {side} needs q_{side}")
-                check_array(q, (n,), f"q_{side}")
-                if limits.n != n:
-                    raise ServoError(f"limits_{side} are for {limits.n} joints, wJw_{side} has {n} columns")
-        if continuity is not None and t is None:
-            raise ServoError("the continuity term needs the time t (s)")
-        if not (0.0 <= e0 < e1):
-            raise ServoError(f"need 0 ≤ e0 < e1, got e0={e0!r}, e1={e1!r}")
-        if q_master is not None:
-            q_master = np.asarray(q_master, dtype=float)
-        if q_slave is not None:
-            q_slave = np.asarray(q_slave, dtype=float)
+        oVw_master = shaped_array(oVw_master, (6, 6), "oVw_master")
+        oVw_slave = shaped_array(oVw_slave, (6, 6), "oVw_slave")
+        wJw_master = shaped_array(wJw_master, (6, None), "wJw_master")
+        wJw_slave = shaped_array(wJw_slave, (6, None), "wJw_slave")
+        q_master = check_options(wJw_master.shape[1], q_master, limits_master, continuity, t, e0, e1, "_master")
+        q_slave = check_options(wJw_slave.shape[1], q_slave, limits_slave, None, None, e0, e1, "_slave")
     e, L = (pose_error if feature == "pose" else cylinder_error)(odMo, check=False)
     J_o_master = oVw_master @ wJw_master
+    J_o_slave = oVw_slave @ wJw_slave
+    if check:
+        check_jacobian_product(J_o_master, oVw_master=oVw_master, wJw_master=wJw_master)
+        check_jacobian_product(J_o_slave, oVw_slave=oVw_slave, wJw_slave=wJw_slave)
     master = _task_velocity(L @ J_o_master, e, gain, q_master, limits_master, None, None, continuity, t, e0, e1)
     v_o = J_o_master @ master.q_dot
-    J_o_slave = oVw_slave @ wJw_slave
     J_o_slave_pinv = _pinv(J_o_slave)
     q_dot_slave = J_o_slave_pinv @ v_o
     if limits_slave is not None:
-        P = np.eye(J_o_slave.shape[1]) - J_o_slave_pinv @ J_o_slave
+        P = _identity(J_o_slave.shape[1]) - J_o_slave_pinv @ J_o_slave
         q_dot_slave = q_dot_slave + _joint_limit_avoidance(q_slave, q_dot_slave, P, limits_slave)  # type: ignore[arg-type]
     return DualArmCommand(master.q_dot, q_dot_slave, v_o, e, master.lam)

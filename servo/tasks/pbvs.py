@@ -16,10 +16,10 @@ import numpy as np
 
 from servo.features.pbvs import pose_error
 from servo.gain import Gain
-from servo.geometry import as_homogeneous, check_array
+from servo.geometry import as_homogeneous, shaped_array
 from servo.law import ContinuityTerm
 from servo.redundancy import JointLimits
-from servo.tasks.task import Command, Task, _task_velocity, task_velocity
+from servo.tasks.task import Command, Task, _task_velocity, check_jacobian_product, check_options
 
 
 def pbvs_task(hdMh: object, hVw: object, wJw: object, *, check: bool = True) -> Task:
@@ -29,12 +29,16 @@ def pbvs_task(hdMh: object, hVw: object, wJw: object, *, check: bool = True) -> 
     from the wrist to h (`twist_transform(hMw)`); wJw: wrist Jacobian (6, n) in the wrist frame.
     With `check=False` the arguments must already be valid float arrays (fast path).
     """
-    if check:
-        hdMh = as_homogeneous(hdMh, "hdMh")
-        hVw = check_array(hVw, (6, 6), "hVw")
-        wJw = check_array(wJw, (6, None), "wJw")
-    e, L = pose_error(hdMh, check=False)
-    return Task(e, L @ (hVw @ wJw))
+    if not check:
+        e, L = pose_error(hdMh, check=False)
+        return Task(e, L @ (hVw @ wJw))  # type: ignore[operator]
+    M = as_homogeneous(hdMh, "hdMh")
+    hVw = shaped_array(hVw, (6, 6), "hVw")
+    wJw = shaped_array(wJw, (6, None), "wJw")
+    e, L = pose_error(M, check=False)
+    J = L @ (hVw @ wJw)
+    check_jacobian_product(J, hVw=hVw, wJw=wJw)
+    return Task(e, J)
 
 
 def arm_velocity(
@@ -55,10 +59,10 @@ def arm_velocity(
     joint-limit avoidance when `q` and `limits` are given. Arguments as in `pbvs_task` and
     `servo.tasks.task.task_velocity`; `check=False` skips all validation (fast path).
     """
-    task = pbvs_task(hdMh, hVw, wJw, check=check)
+    e, J = pbvs_task(hdMh, hVw, wJw, check=check)
     if check:
-        return task_velocity(task, gain, q=q, limits=limits, continuity=continuity, t=t, e0=e0, e1=e1)
-    return _task_velocity(task.J, task.e, gain, q, limits, None, None, continuity, t, e0, e1)
+        q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
+    return _task_velocity(J, e, gain, q, limits, None, None, continuity, t, e0, e1)  # type: ignore[arg-type]
 
 
 def straight_line_twist(hdMh: object) -> np.ndarray:

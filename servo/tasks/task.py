@@ -10,6 +10,7 @@ J⁺ is computed once per iteration and shared by the law and P.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -66,23 +67,59 @@ def task_velocity(
     """
     e, J = task
     J = check_array(J, (None, None), "J")
+    if J.size == 0:
+        raise ServoError(f"J must not be empty, got shape {J.shape}")
     e = check_array(e, (J.shape[0],), "e")
-    n = J.shape[1]
     if de_dt is not None:
         de_dt = check_array(de_dt, (J.shape[0],), "de_dt")
     if q_dot_extra is not None:
-        q_dot_extra = check_array(q_dot_extra, (n,), "q_dot_extra")
+        q_dot_extra = check_array(q_dot_extra, (J.shape[1],), "q_dot_extra")
+    q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
+    return _task_velocity(J, e, gain, q, limits, q_dot_extra, de_dt, continuity, t, e0, e1)
+
+
+def check_options(
+    n: int,
+    q: object | None,
+    limits: JointLimits | None,
+    continuity: ContinuityTerm | None,
+    t: float | None,
+    e0: float,
+    e1: float,
+    side: str = "",
+) -> np.ndarray | None:
+    """Validate the solver's options for a chain of n joints; returns q as a float array (or None)."""
     if limits is not None:
         if q is None:
-            raise ServoError("joint-limit avoidance needs the joint positions q")
-        q = check_array(q, (n,), "q")
+            raise ServoError(f"joint-limit avoidance{side} needs the joint positions q")
+        q = np.asarray(q, dtype=float)
+        if q.shape != (n,):
+            raise ServoError(f"q{side} must have shape ({n},) like the task Jacobian's columns, got {q.shape}")
+        if not math.isfinite(sum(q.tolist())):
+            raise ServoError(f"q{side} must be finite, got {q!r}")
+        if not isinstance(limits, JointLimits):
+            raise ServoError(f"limits{side} must be a servo.JointLimits, got {type(limits).__name__}")
         if limits.n != n:
-            raise ServoError(f"limits are for {limits.n} joints, the task Jacobian has {n} columns")
-    if continuity is not None and t is None:
-        raise ServoError("the continuity term needs the time t (s)")
-    if not (0.0 <= e0 < e1):
-        raise ServoError(f"need 0 ≤ e0 < e1, got e0={e0!r}, e1={e1!r}")
-    return _task_velocity(J, e, gain, q, limits, q_dot_extra, de_dt, continuity, t, e0, e1)
+            raise ServoError(f"limits{side} are for {limits.n} joints, the task Jacobian has {n} columns")
+    elif q is not None:
+        q = np.asarray(q, dtype=float)
+    if continuity is not None and (t is None or not math.isfinite(t)):
+        raise ServoError(f"the continuity term needs a finite time t (s), got {t!r}")
+    if not (0.0 <= e0 < e1 and math.isfinite(e1)):
+        raise ServoError(f"need 0 ≤ e0 < e1 (the projection operator's band), got e0={e0!r}, e1={e1!r}")
+    return q  # type: ignore[return-value]
+
+
+def check_jacobian_product(J: np.ndarray, **factors: np.ndarray) -> None:
+    """Raise `ServoError` naming the non-finite factor if the product J is not finite.
+
+    One finiteness test of the product covers its factors (a NaN or ∞ in a factor reaches J).
+    """
+    if not np.isfinite(J).all():
+        for name, value in factors.items():
+            if not np.isfinite(value).all():
+                raise ServoError(f"{name} must be finite, got {value!r}")
+        raise ServoError("the task Jacobian overflowed (not finite)")
 
 
 def _task_velocity(

@@ -123,7 +123,7 @@ def test_point_error_is_current_minus_desired():
         (np.diag([1.0, 1.0, -1.0, 1.0]), "reflection"),
         (np.diag([2.0, 1.0, 1.0, 1.0]), "orthonormal"),
         (np.vstack([np.eye(4)[:3], [0, 0, 1, 1.0]]), "last row"),
-        ("pose", "numeric"),
+        ("pose", "rigid transform or pin.SE3"),
     ],
 )
 def test_pose_features_refuse_non_rigid_input(bad, message):

@@ -1,0 +1,163 @@
+"""`romeo-maze bench servo`: microseconds per control iteration of the servo library on Romeo.
+
+Two closed loops on Romeo's kinematic model (`app.robot.model.RomeoModel`), "vision" taken from
+a second `pin.Data` outside the timed region, each iteration timed with `time.perf_counter_ns`:
+
+(a) one arm: kinematics + wrist Jacobian wJw (`forward`, `frame_jacobian`) + PBVS of the hand
+    (eq. 9) + adaptive gain + continuity + large projection operator + joint-limit avoidance;
+    the target asks LWristPitch to go past its avoidance band, so the secondary task works;
+(b) the maze iteration: kinematics + both wrist Jacobians + the eye's Jacobian, the dual-arm
+    master/slave task on the tray (eq. 13-16, LPO + joint limits on both arms), and the gaze
+    IBVS on the tray centre with the feed-forward of the tray's motion (eq. 17-18, LPO +
+    joint limits on the gaze chain).
+
+Each is timed through the checked public API and through its `check=False` fast path; `*_law_us`
+leaves out the kinematics (compare with a C++ ViSP build: about 13 µs for (a) without the
+Jacobian on this machine). Targets: (a) ≤ 40 µs, (b) ≤ 120 µs.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from app.robot.model import RomeoModel
+from app.robot.romeo import CAMERA_FRAME, EYE_LINK, GAZE, LEFT_ARM, RIGHT_ARM, WRIST_FRAME
+from servo import (
+    AdaptiveGain,
+    ContinuityTerm,
+    JointLimits,
+    arm_velocity,
+    gaze_velocity,
+    master_slave_velocities,
+    object_twist_transform,
+)
+
+DT = 1.0 / 30.0
+"""Control period of the benchmark loops (s)."""
+WMH = pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.3])), np.array([0.06, 0.0, -0.02]))
+"""A hand target on the wrist (the 4-blob plate), the same on both sides for the benchmark."""
+_Q_LEFT = (0.34, 0.45, -0.43, -1.24, -2.43, -0.01, -0.54)
+_MIRROR = (1, -1, -1, -1, -1, -1, 1)  # the right arm's angles mirroring the left's
+Q_HOLD = {
+    **dict(zip(LEFT_ARM, _Q_LEFT)),
+    **{name: m * a for name, m, a in zip(RIGHT_ARM, _MIRROR, _Q_LEFT)},
+    "NeckPitch": 0.3,
+}
+"""Holding the tray (rad): hands 22 cm apart, 33 cm in front of the torso, well away from singularities."""
+
+
+def _median_us(samples_ns: list[int]) -> float:
+    return round(statistics.median(samples_ns) / 1e3, 2)
+
+
+def _one_arm(model: RomeoModel, n: int, check: bool) -> tuple[list[int], list[int], int]:
+    """Samples (ns) with and without the kinematics, and how many iterations had an active JLA."""
+    data, vision = model.create_data(), model.create_data()
+    cols = model.indices(LEFT_ARM)
+    limits = JointLimits(q_min=model.q_min(LEFT_ARM), q_max=model.q_max(LEFT_ARM))
+    gain, continuity = AdaptiveGain(2.0, 0.5, 30.0), ContinuityTerm(mu=4.0)
+    hVw = WMH.inverse().action
+    wrist = WRIST_FRAME["left"]
+    q = model.q_from_dict({"LWristPitch": -0.82}, model.q_from_dict(Q_HOLD))  # in its avoidance band
+    # the target asks for the wrist beyond the band: the avoidance works the whole run
+    model.forward(vision, model.q_from_dict({"LShoulderPitch": 0.5, "LElbowYaw": -1.0, "LWristPitch": -0.95}, q))
+    tMhd = model.tMf(vision, wrist) * WMH
+    full, law, active = [], [], 0
+    for k in range(n):
+        model.forward(vision, q)  # vision: the hand target seen from its desired pose
+        hdMh = (tMhd.inverse() * model.tMf(vision, wrist) * WMH).homogeneous
+        q_arm = q[cols]
+        t0 = time.perf_counter_ns()
+        model.forward(data, q)
+        wJw = model.frame_jacobian(data, wrist, LEFT_ARM)
+        t1 = time.perf_counter_ns()
+        cmd = arm_velocity(hdMh, hVw, wJw, gain, q=q_arm, limits=limits, continuity=continuity, t=k * DT, check=check)
+        t2 = time.perf_counter_ns()
+        full.append(t2 - t0)
+        law.append(t2 - t1)
+        active += bool(cmd.q_dot_secondary.any())
+        q[cols] += DT * cmd.q_dot
+    return full, law, active
+
+
+def _maze(model: RomeoModel, n: int, check: bool) -> tuple[list[int], list[int], float]:
+    """Samples (ns) with and without the kinematics, and the hands' relative-pose drift (mm)."""
+    data, vision = model.create_data(), model.create_data()
+    left, right, gaze = model.indices(LEFT_ARM), model.indices(RIGHT_ARM), model.indices(GAZE)
+    limits = {c: JointLimits(q_min=model.q_min(c), q_max=model.q_max(c)) for c in (LEFT_ARM, RIGHT_ARM, GAZE)}
+    gain, gaze_gain, continuity = AdaptiveGain(2.0, 0.5, 30.0), AdaptiveGain(3.0, 1.0, 20.0), ContinuityTerm()
+    q = model.q_from_dict(Q_HOLD)
+    model.forward(vision, q)
+    tMhl, tMhr = model.tMf(vision, WRIST_FRAME["left"]) * WMH, model.tMf(vision, WRIST_FRAME["right"]) * WMH
+    tMo = pin.SE3.Interpolate(tMhl, tMhr, 0.5)  # the tray between the hands
+    hlMo, hrMo = tMhl.inverse() * tMo, tMhr.inverse() * tMo  # calibrated grasps
+    oVw_l, oVw_r = object_twist_transform(WMH, hlMo), object_twist_transform(WMH, hrMo)
+    tMod = tMo * pin.SE3(pin.exp3(np.array([0.15, -0.1, 0.0])), np.array([0.0, 0.0, 0.02]))  # a tilt
+    eye, camera = EYE_LINK["left"], CAMERA_FRAME["left"]
+    cVe = (model.tMf(vision, camera).inverse() * model.tMf(vision, eye)).action  # constant: camera on the eye
+    hlMhr_0 = tMhl.inverse() * tMhr
+    full, law, drift_mm = [], [], 0.0
+    for k in range(n):
+        model.forward(vision, q)  # vision: the tray in the camera, and seen from its desired pose
+        tMhl = model.tMf(vision, WRIST_FRAME["left"]) * WMH
+        tMhr = model.tMf(vision, WRIST_FRAME["right"]) * WMH
+        tMo = tMhl * hlMo
+        odMo = (tMod.inverse() * tMo).homogeneous
+        cMo = model.tMf(vision, camera).inverse() * tMo
+        X = cMo.translation
+        x, y, Z = X[0] / X[2], X[1] / X[2], float(X[2])
+        drift_mm = max(drift_mm, 1e3 * float(np.linalg.norm((hlMhr_0.inverse() * tMhl.inverse() * tMhr).translation)))
+        cVo = cMo.action
+        q_l, q_r, q_g = q[left], q[right], q[gaze]
+        t0 = time.perf_counter_ns()
+        model.forward(data, q)
+        wJw_l = model.frame_jacobian(data, WRIST_FRAME["left"], LEFT_ARM)
+        wJw_r = model.frame_jacobian(data, WRIST_FRAME["right"], RIGHT_ARM)
+        eJe = model.frame_jacobian(data, eye, GAZE)
+        t1 = time.perf_counter_ns()
+        arms = master_slave_velocities(
+            odMo, oVw_l, wJw_l, oVw_r, wJw_r, gain,
+            q_master=q_l, limits_master=limits[LEFT_ARM], q_slave=q_r, limits_slave=limits[RIGHT_ARM],
+            continuity=continuity, t=k * DT, check=check,
+        )
+        head = gaze_velocity(
+            x, y, Z, 0.0, 0.0, cVe, eJe, gaze_gain,
+            v_target_c=cVo @ arms.v_o, q=q_g, limits=limits[GAZE], check=check,
+        )
+        t2 = time.perf_counter_ns()
+        full.append(t2 - t0)
+        law.append(t2 - t1)
+        q[left] += DT * arms.q_dot_master
+        q[right] += DT * arms.q_dot_slave
+        q[gaze] += DT * head.q_dot
+    return full, law, drift_mm
+
+
+def run(quick: bool = False) -> dict:
+    """Median µs per iteration of (a) one arm and (b) the maze iteration; see the module docstring."""
+    n = 200 if quick else 3000
+    model = RomeoModel.build()
+    _one_arm(model, 50, True)  # warm caches
+    a_full, a_law, a_active = _one_arm(model, n, True)
+    a_fast, a_fast_law, _ = _one_arm(model, n, False)
+    b_full, b_law, drift_mm = _maze(model, n, True)
+    b_fast, b_fast_law, _ = _maze(model, n, False)
+    return {
+        "one_arm_us": _median_us(a_full),
+        "one_arm_unchecked_us": _median_us(a_fast),
+        "one_arm_law_us": _median_us(a_law),
+        "one_arm_law_unchecked_us": _median_us(a_fast_law),
+        "maze_iteration_us": _median_us(b_full),
+        "maze_iteration_unchecked_us": _median_us(b_fast),
+        "maze_law_us": _median_us(b_law),
+        "maze_law_unchecked_us": _median_us(b_fast_law),
+        "one_arm_joint_limit_active_fraction": round(a_active / n, 3),
+        "dual_arm_drift_mm": round(drift_mm, 3),
+        "iterations": n,
+        "target_one_arm_us": 40.0,
+        "target_maze_iteration_us": 120.0,
+    }
