@@ -1,0 +1,113 @@
+"""`romeo-maze play`: play the maze in a browser (viser), Romeo or you at the controls.
+
+    romeo-maze play [--host 127.0.0.1] [--port 8080] [--maze FILE | --seed N] [--bias PRESET] [--no-robot]
+
+Builds the session through `make_session(args)` — Romeo in the PyBullet simulation servoing the
+tray by vision (`app.control.robot_session.RobotSession`), or with `--no-robot` (or when the robot
+session is not available) the ideal tray (`app.control.ideal_session.IdealSession`) — paced to real
+time, serves the page on 127.0.0.1 (another host only when asked, with a warning), prints its URL
+and runs until Ctrl-C (or SIGTERM), then stops the robot and the server, prints "stopped" and exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from app.control.session import BIAS_PRESETS, MazeSession
+from app.errors import UsageError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("play", help="play the maze in a browser (viser UI)")
+    p.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="port to serve on (default 8080)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--maze", metavar="FILE", help="level file (.toml), or the name of a shipped level")
+    which.add_argument("--seed", type=int, metavar="N", help="play the level generated from seed N")
+    p.add_argument("--bias", choices=BIAS_PRESETS, default="none", help="calibration bias preset (default none)")
+    p.add_argument("--no-robot", action="store_true", help="ideal tray with a 0.3 s lag, no robot simulation")
+    p.add_argument("--mode", choices=("auto", "human"), default="auto", help="who plays first (default auto: Romeo)")
+    p.add_argument("--no-3d-robot", action="store_true", help="leave Romeo's meshes out of the 3-D view (faster page)")
+    p.set_defaults(run=run)
+
+
+def choose_level(args: argparse.Namespace):
+    """(LevelSpec, key) for --maze / --seed (default: the first shipped level)."""
+    from app.commands.solve import resolve_level_path
+    from game.generator import generate_level
+    from game.level import load_level
+
+    if args.seed is not None:
+        if not 0 <= args.seed < 2**31:
+            raise UsageError(f"--seed must be in [0, 2^31), got {args.seed}")
+        return generate_level(args.seed), f"seed:{args.seed}"
+    from app.ui.server import shipped_levels
+
+    levels = shipped_levels()
+    if args.maze is None:
+        name = next(iter(levels))
+        return load_level(levels[name]), name
+    path = resolve_level_path(args.maze)
+    key = next((name for name, p in levels.items() if p.resolve() == path.resolve()), str(path.resolve()))
+    return load_level(path), key
+
+
+def make_session(args: argparse.Namespace) -> MazeSession:
+    """The session `play` runs: the robot session if available (and not --no-robot), else the ideal tray."""
+    level, key = choose_level(args)
+    session: MazeSession | None = None
+    if not args.no_robot:
+        try:
+            from app.control.robot_session import RobotSession  # type: ignore[import-not-found]
+        except ModuleNotFoundError as exc:
+            if not (exc.name or "").startswith("app.control.robot_session"):
+                raise
+            print("romeo-maze play: the robot session is not available in this version; "
+                  "playing on the ideal tray (--no-robot)", file=sys.stderr)
+        else:
+            session = RobotSession(level, key, bias=args.bias)  # the lead's constructor; adapt here
+    if session is None:
+        from app.control.ideal_session import IdealSession
+
+        session = IdealSession(level, key)
+        session.set_bias(args.bias)
+    session.set_mode(args.mode)
+    start = getattr(session, "start", None)
+    if callable(start):
+        start()
+    return session
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.ui.server import MazeApp
+
+    if not 0 < args.port < 65536:
+        raise UsageError(f"--port must be in 1 … 65535, got {args.port}")
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"romeo-maze play: warning: serving on {args.host}: anyone who can reach this machine "
+              "can watch and steer the robot", file=sys.stderr)
+    stop = threading.Event()
+
+    def on_signal(signum, frame) -> None:
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    session = app = None
+    try:
+        session = make_session(args)
+        app = MazeApp(session, host=args.host, port=args.port, show_robot=not args.no_3d_robot)
+        print(f"romeo-maze play: open {app.url}  (Ctrl-C to stop)", flush=True)
+        while not stop.wait(0.5):
+            pass
+    finally:
+        if app is not None:
+            app.stop()
+        if session is not None:
+            session.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print("romeo-maze play: stopped", flush=True)
+    return 0

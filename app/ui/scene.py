@@ -1,0 +1,126 @@
+"""The 3-D view: Romeo (his URDF, joints live), the table, the tray with the maze and the ball.
+
+The viewer's world is the torso frame t (x forward, y left, z up). Romeo's URDF root, base_link,
+sits `TORSO_HEIGHT_ABOVE_BASE` = 0.2 m below the torso at TrunkYaw = 0, so his model hangs under
+a frame "/romeo" at (0, 0, −0.2). The tray is a frame "/tray" at `snapshot.tMm` (the maze frame m,
+which is the picture frame o: x to Romeo's right, y toward him, z into the tray); under it, in m:
+the plate (0.30 × 0.20 × 0.012 m, below the picture since z points into the tray), the picture
+(0.24 × 0.18 m), the maze walls (boxes `wall_height` tall, rising toward −z_m), holes (dark discs),
+goals (green squares) and the ball (a sphere of the level's radius, centre at z_m = −r).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from app.control.session import SessionSnapshot
+from game.level import LevelSpec, cell_to_maze
+from game.overlay import wall_boxes
+
+TORSO_HEIGHT_ABOVE_BASE = 0.2
+"""z of Romeo's torso above his base_link at TrunkYaw = 0 (m)."""
+TABLE_TOP_Z, TABLE_CENTRE, TABLE_SIZE = -0.25, (0.55, 0.0), (0.60, 1.00)
+"""The table top's height (m, in t), centre (x, y) and extent (x, y), as in the simulation."""
+TRAY_SIZE = (0.30, 0.20, 0.012)
+"""The tray plate along x_o, y_o and its thickness (m)."""
+PICTURE_SIZE = (0.24, 0.18)
+"""The tray picture along x_o, y_o (m)."""
+WALL_HEIGHT = 0.010
+"""Height of the drawn maze walls (m), as the AR overlay's."""
+_Rx_PI_WXYZ = (0.0, 1.0, 0.0, 0.0)
+"""A half turn about x (viser quaternion order w, x, y, z): turns an image to face −z_m, row 0 at −y_m."""
+
+
+def wxyz_from_rotation(R: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) (viser's order) of the rotation R (3, 3)."""
+    import viser.transforms as vtf
+
+    return vtf.SO3.from_matrix(np.asarray(R, dtype=float)).wxyz
+
+
+def joint_vector(names: tuple[str, ...], positions: Mapping[str, float]) -> np.ndarray:
+    """The configuration (len(names),) in `names` order from positions by name (missing or non-finite: 0)."""
+    out = np.zeros(len(names))
+    for i, name in enumerate(names):
+        v = positions.get(name, 0.0)
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            v = 0.0
+        out[i] = v if np.isfinite(v) else 0.0
+    return out
+
+
+class SceneView:
+    """The 3-D scene of a viser server, updated from session snapshots (`update`)."""
+
+    def __init__(self, server, *, show_robot: bool = True, picture_rgb: np.ndarray | None = None):
+        self.server = server
+        scene = server.scene
+        scene.set_up_direction("+z")
+        scene.add_grid("/floor", width=3.0, height=3.0, position=(0.3, 0.0, -1.078), cell_size=0.25)
+        cx, cy = TABLE_CENTRE
+        scene.add_box("/table", dimensions=(*TABLE_SIZE, 0.04), color=(150, 120, 90),
+                      position=(cx, cy, TABLE_TOP_Z - 0.02))
+        self.urdf = None
+        self._joint_names: tuple[str, ...] = ()
+        if show_robot:
+            from viser.extras import ViserUrdf
+
+            from app.robot.description import romeo_urdf_path
+
+            scene.add_frame("/romeo", show_axes=False, position=(0.0, 0.0, -TORSO_HEIGHT_ABOVE_BASE))
+            self.urdf = ViserUrdf(server, Path(romeo_urdf_path()), root_node_name="/romeo")
+            self._joint_names = self.urdf.get_actuated_joint_names()
+        self.tray = scene.add_frame("/tray", show_axes=False, visible=False)
+        scene.add_box("/tray/plate", dimensions=TRAY_SIZE, color=(170, 160, 150),
+                      position=(0.0, 0.0, TRAY_SIZE[2] / 2 + 0.0005))
+        if picture_rgb is not None:
+            scene.add_image("/tray/picture", picture_rgb, PICTURE_SIZE[0], PICTURE_SIZE[1],
+                            wxyz=_Rx_PI_WXYZ, position=(0.0, 0.0, -0.0003))
+        self._level: LevelSpec | None = None
+        self._maze_nodes: list = []
+        self.ball = None
+        self._last_q: np.ndarray | None = None
+
+    def _build_maze(self, level: LevelSpec) -> None:
+        for node in self._maze_nodes:
+            node.remove()
+        scene, nodes, s = self.server.scene, [], level.cell
+        for i, (x0, y0, x1, y1) in enumerate(wall_boxes(level)):
+            nodes.append(scene.add_box(f"/tray/maze/wall_{i}", dimensions=(x1 - x0, y1 - y0, WALL_HEIGHT),
+                                       color=(160, 190, 215), position=((x0 + x1) / 2, (y0 + y1) / 2, -WALL_HEIGHT / 2)))
+        for i, cell in enumerate(sorted(level.holes)):
+            x, y = cell_to_maze(level, cell)
+            nodes.append(scene.add_cylinder(f"/tray/maze/hole_{i}", radius=0.4 * s, height=0.001, color=(20, 20, 25),
+                                            position=(float(x), float(y), -0.0008)))
+        for i, cell in enumerate(sorted(level.goals)):
+            x, y = cell_to_maze(level, cell)
+            nodes.append(scene.add_box(f"/tray/maze/goal_{i}", dimensions=(s, s, 0.001), color=(60, 200, 60),
+                                       position=(float(x), float(y), -0.0008)))
+        self.ball = scene.add_icosphere("/tray/maze/ball", radius=level.ball_radius, color=(180, 180, 190),
+                                        position=(0.0, 0.0, -level.ball_radius))
+        nodes.append(self.ball)
+        self._maze_nodes, self._level = nodes, level
+
+    def update(self, snap: SessionSnapshot) -> None:
+        """Move Romeo's joints, the tray and the ball to the snapshot's state."""
+        if snap.level is not self._level and snap.level != self._level:
+            self._build_maze(snap.level)
+        if snap.tMm is not None and np.all(np.isfinite(snap.tMm)):
+            self.tray.wxyz = wxyz_from_rotation(snap.tMm[:3, :3])
+            self.tray.position = snap.tMm[:3, 3]
+            self.tray.visible = True
+        else:
+            self.tray.visible = False
+        bx, by = (float(v) for v in snap.game.ball_m)
+        if self.ball is not None and np.isfinite(bx) and np.isfinite(by):
+            self.ball.position = (bx, by, -snap.level.ball_radius)
+        if self.urdf is not None:
+            q = joint_vector(self._joint_names, snap.joint_positions)
+            if self._last_q is None or np.max(np.abs(q - self._last_q)) > 1e-4:
+                self.urdf.update_cfg(q)
+                self._last_q = q

@@ -1,0 +1,230 @@
+"""The maze page: a viser server showing a `MazeSession` and steering it (`MazeApp`).
+
+One server, one game, any number of tabs: every tab sees the same scene, eye view, plots and
+controls, and any tab may steer. A display thread polls `session.snapshot()` ~30 times a second:
+
+- the eye view (JPEG) and the 3-D scene when a new camera frame arrived (the camera's rate);
+- the person's tilt (`app.ui.controls.TiltInput.desired`, clamped to ±`snapshot.tilt_limit`)
+  sent to the session 30 times a second in "human" mode;
+- the readouts at 10 Hz and the plots at 4 Hz (rolling 20 s);
+- a win: its time recorded in the best-time file (`app.ui.best_times`), per level and player.
+
+The arrow keys and WASD also move viser's 3-D camera; a small script sent to each page re-issues
+those key-downs under a code the camera ignores (`KEY_SCRIPT`), so they only steer the tray.
+
+>>> from app.control.ideal_session import IdealSession        # doctest: +SKIP
+>>> app = MazeApp(IdealSession(level, "first_steps").start(), port=8080)   # doctest: +SKIP
+>>> print(app.url); ...; app.stop()                            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from app.control.session import BIAS_PRESETS, MazeSession, SessionSnapshot
+from app.errors import UsageError
+from app.ui.best_times import BestTimes
+from app.ui.controls import TiltInput
+from app.ui.panels import Panels
+from app.ui.plots import Plots
+from app.ui.scene import SceneView
+
+log = logging.getLogger(__name__)
+
+KEY_SCRIPT = """
+(() => {
+  if (window.__romeoMazeKeys) return;
+  window.__romeoMazeKeys = true;
+  const codes = new Set(["KeyW", "KeyA", "KeyS", "KeyD", "ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight"]);
+  window.addEventListener("keydown", (e) => {
+    if (!codes.has(e.code) || e.romeoMaze) return;
+    const t = e.target;
+    if (t && (t.tagName === "INPUT" || t.tagName === "TEXTAREA" || t.tagName === "SELECT" || t.isContentEditable)) return;
+    e.stopImmediatePropagation();
+    e.preventDefault();
+    const copy = new KeyboardEvent("keydown", {key: e.key, code: "RomeoMaze" + e.code, repeat: e.repeat,
+                                               bubbles: true, cancelable: true});
+    copy.romeoMaze = true;
+    (document.body || document.documentElement).dispatchEvent(copy);
+  }, true);
+})();
+"""
+"""Page script: arrows/WASD key-downs re-issued with a code viser's camera controls ignore."""
+
+
+def shipped_levels() -> dict[str, Path]:
+    """Shipped level name (file stem without its "NN_" order prefix) → file, in file order."""
+    from assets import ASSETS_DIR
+
+    out = {}
+    for path in sorted((Path(ASSETS_DIR) / "levels").glob("*.toml")):
+        stem = path.stem
+        name = stem[3:] if len(stem) > 3 and stem[:2].isdigit() and stem[2] == "_" else stem
+        out[name] = path
+    return out
+
+
+def _fmt_deg(rad: float) -> str:
+    return f"{math.degrees(rad):+.1f}°"
+
+
+class MazeApp:
+    """The viser server and display thread for one session (see the module docstring)."""
+
+    FRAME_PERIOD = 1 / 30
+
+    def __init__(self, session: MazeSession, *, host: str = "127.0.0.1", port: int = 8080,
+                 show_robot: bool = True, best_times: BestTimes | None = None):
+        import viser
+        import viser._messages as vmsg
+
+        self.session = session
+        self.best_times = BestTimes() if best_times is None else best_times
+        self.tilt_input = TiltInput()
+        self._levels = shipped_levels()
+        self._lock = threading.Lock()
+        snap = session.snapshot()
+        self.server = viser.ViserServer(host=host, port=port, label="romeo-maze", verbose=False)
+        self.server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+        self.server.gui.set_panel_label("romeo-maze")
+        self.server._websock_interface.queue_message(vmsg.RunJavascriptMessage(source=KEY_SCRIPT))
+        self.panels = Panels(self.server, self, levels=tuple(self._levels), tilt_limit_deg=math.degrees(snap.tilt_limit),
+                             bias_presets=BIAS_PRESETS, initial_level=snap.level_key)
+        with self.panels.plots_folder:
+            self.plots = Plots(self.server.gui)
+        from app.control.ideal_session import _picture
+
+        self.scene = SceneView(self.server, show_robot=show_robot,
+                               picture_rgb=cv2.cvtColor(_picture(), cv2.COLOR_BGR2RGB))
+        self.server.initial_camera.position = (1.1, -0.8, 0.5)
+        self.server.initial_camera.look_at = (0.35, 0.0, -0.1)
+        self.frames_sent = 0
+        self._recorded: set[tuple[str, float]] = set()
+        self._last_result = ""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="maze-ui", daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        """The page's address."""
+        host = self.server.get_host()
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
+
+    # --- Actions (called from viser's callback threads; validated) ----------------------------
+    def set_mode(self, mode: str) -> None:
+        self.tilt_input.level()
+        self.session.set_mode(mode)  # type: ignore[arg-type]
+
+    def restart(self) -> None:
+        self.session.restart()
+
+    def set_paused(self, paused: bool) -> None:
+        self.session.set_paused(bool(paused))
+
+    def load_shipped_level(self, name: str) -> None:
+        from game.level import load_level
+
+        if name not in self._levels:
+            raise UsageError(f"unknown level {name!r}; accepted: {', '.join(self._levels)}")
+        self.session.load_level(load_level(self._levels[name]), name)
+
+    def load_random_level(self, seed: int) -> None:
+        from game.generator import generate_level
+
+        self.session.load_level(generate_level(int(seed)), f"seed:{int(seed)}")
+
+    def set_bias(self, preset: str) -> None:
+        if preset not in BIAS_PRESETS:
+            raise UsageError(f"unknown bias preset {preset!r}; accepted: {', '.join(BIAS_PRESETS)}")
+        self.session.set_bias(preset)
+
+    def press(self, direction: str, source: str) -> None:
+        self.tilt_input.press(direction, now=time.monotonic(), source="button" if source == "button" else "key")
+
+    def set_sliders(self, right_deg: float, near_deg: float) -> None:
+        self.tilt_input.set_sliders(right_deg, near_deg)
+
+    def level_tray(self) -> None:
+        self.tilt_input.level()
+
+    # --- display thread -----------------------------------------------------------------------
+    def _loop(self) -> None:
+        last_image = None
+        next_text = next_plot = 0.0
+        errors = 0
+        while not self._stop.wait(self.FRAME_PERIOD):
+            try:
+                snap = self.session.snapshot()
+                now = time.monotonic()
+                if snap.mode == "human":
+                    tilt = self.tilt_input.desired(now=now, limit=snap.tilt_limit)
+                    self.session.set_human_tilt(tilt.about_x, tilt.about_y)
+                if snap.image is not None and snap.image is not last_image:
+                    last_image = snap.image
+                    self.panels.eye.image = cv2.cvtColor(snap.image, cv2.COLOR_BGR2RGB)
+                    self.scene.update(snap)
+                    self.frames_sent += 1
+                best = self._record(snap)
+                if now >= next_text:
+                    next_text = now + 0.1
+                    self._readouts(snap, best)
+                if now >= next_plot:
+                    next_plot = now + 0.25
+                    self.plots.history.add(snap, best)
+                    self.plots.update()
+            except Exception:  # noqa: BLE001 - keep the page alive; log the first few
+                errors += 1
+                if errors <= 3:
+                    log.exception("display update failed")
+
+    def _record(self, snap: SessionSnapshot) -> float | None:
+        player = "human" if snap.mode == "human" else "auto"
+        game = snap.game
+        if game.status == "won":
+            goal = next((e for e in reversed(game.events) if e.kind == "goal"), None)
+            if goal is not None and (snap.level_key, goal.stamp) not in self._recorded:
+                self._recorded.add((snap.level_key, goal.stamp))
+                new = self.best_times.record(snap.level_key, player, goal.elapsed)
+                who = "you" if player == "human" else "Romeo"
+                self._last_result = (f"**Goal!** {who}: {goal.elapsed:.2f} s, {game.falls} falls"
+                                     + (" — new best time!" if new else ""))
+        best = self.best_times.best(snap.level_key, player)
+        if best is None and snap.best_time_s is not None:
+            best = snap.best_time_s
+        return best
+
+    def _readouts(self, snap: SessionSnapshot, best: float | None) -> None:
+        who = "You play" if snap.mode == "human" else "Romeo plays"
+        best_text = f"{best:.2f} s" if best is not None else "—"
+        lines = [
+            f"**{snap.level.name}** ({snap.level_key}) · {who} · phase `{snap.phase}`{' · paused' if snap.paused else ''}",
+            f"clock {snap.game.elapsed:.1f} s · falls {snap.game.falls} · best {best_text}",
+            snap.message or "",
+        ]
+        if snap.game.status == "won" and self._last_result:
+            lines.append(self._last_result)
+        self.panels.status.content = "\n\n".join(line for line in lines if line)
+        meas = snap.tilt_measured
+        bx, by = (1000 * float(v) for v in snap.game.ball_m)
+        self.panels.readout.content = (
+            f"asked tilt: x {_fmt_deg(snap.tilt_command.about_x)} y {_fmt_deg(snap.tilt_command.about_y)}\n\n"
+            + (f"tray tilt: x {_fmt_deg(meas.about_x)} y {_fmt_deg(meas.about_y)}\n\n" if meas else "tray tilt: not tracked\n\n")
+            + f"ball: {bx:+.1f}, {by:+.1f} mm"
+        )
+
+    def stop(self) -> None:
+        """Stop the display thread and the server (the session is the caller's to close)."""
+        self._stop.set()
+        self._thread.join(2.0)
+        try:
+            self.server.stop()
+        except Exception:  # noqa: BLE001
+            pass
