@@ -132,7 +132,7 @@ class Grasps:
         child_pos, child_quat = scene.se3_to_pybullet(comB.inverse() * tMg)
         cid = p.createConstraint(ph.robot, link, body, -1, p.JOINT_FIXED, [0, 0, 0], parent_pos, child_pos,
                                  parent_quat, child_quat, physicsClientId=ph.client)
-        p.changeConstraint(cid, maxForce=MAX_CONSTRAINT_FORCE, physicsClientId=ph.client)
+        p.changeConstraint(cid, maxForce=MAX_CONSTRAINT_FORCE, erp=0.8, physicsClientId=ph.client)
         p.setCollisionFilterPair(ph.robot, body, link, -1, 0, physicsClientId=ph.client)
         self.held[side] = Grasp(body=name, constraint=cid)
         return name

@@ -1,6 +1,6 @@
 """Romeo's posture holding the tray in front of him, found by inverse kinematics on the true model.
 
-The tray picture o is put flat at `TRAY_HOLD_tMo` (centre 0.45 m in front of the torso, 0.20 m
+The tray picture o is put flat at `TRAY_HOLD_tMo` (centre 0.43 m in front of the torso, 0.18 m
 below it); each wrist w is put where its palm grips its handle (`scene.tray_handle_wMo`), and the
 gaze (neck, head, left eye) points the left-eye camera's optical axis near the picture's centre.
 Each arm is solved by damped least squares on the wrist pose error log6(tMw⁻¹ · tMw*) with a
@@ -23,12 +23,14 @@ from app.robot.model import RomeoModel
 from app.robot.romeo import ARM, CAMERA_FRAME, GAZE, SIDES, WRIST_FRAME
 from app.robot.sim import scene
 
-TRAY_HOLD_tMo = pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.45, 0.0, -0.20]))
+TRAY_HOLD_tMo = pin.SE3(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.array([0.43, 0.0, -0.18]))
 """tMo of the held tray at the start of the maze: flat, picture upright for the eye (x_o = −y_t)."""
 
 GAZE_OFFSET_t = np.array([0.0, -0.005, 0.0])
 """Where the left eye looks, from the picture's centre (m, in t): 5 mm to the right, to centre
 the two hands in the image of an eye that sits 3.2 cm left of the head's middle."""
+ARM_MARGIN = 0.15
+"""Distance kept from each arm joint's limits in the holding posture (rad)."""
 _GRIP_ROWS = [0, 1, 2, 3, 5]
 """The wrist-pose error's rows a grip constrains: rotation about y_w (the handle's axis) is free."""
 _GAZE_REST = {"NeckYaw": 0.0, "NeckPitch": 0.45, "HeadPitch": 0.1, "HeadRoll": 0.0, "LEyeYaw": 0.0, "LEyePitch": 0.0}
@@ -63,7 +65,7 @@ def _solve(tMo_key: tuple[float, ...]) -> tuple[tuple[str, float], ...]:
             # secondary: toward the middle of the range, projected in the null space of J
             N = np.eye(len(chain)) - np.linalg.pinv(J) @ J
             dq += N @ (0.2 * (mid[idx] - q[idx]) / (hi[idx] - lo[idx]))
-            q[idx] = np.clip(q[idx] + 0.5 * dq, lo[idx] + 0.02, hi[idx] - 0.02)
+            q[idx] = np.clip(q[idx] + 0.5 * dq, lo[idx] + ARM_MARGIN, hi[idx] - ARM_MARGIN)
     # gaze: the left-eye optical axis through the picture's centre
     idx = model.indices(GAZE)
     for _ in range(200):

@@ -20,12 +20,11 @@ def _flush_c_stdout() -> None:
 @contextlib.contextmanager
 def quiet_stdout():
     """Redirect file descriptor 1 to /dev/null for the duration of the block."""
+    fd = 1  # the C library writes to file descriptor 1 whatever sys.stdout is
     try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # pytest capture or no real stdout: nothing to hide
-        yield
-        return
-    sys.stdout.flush()
+        sys.stdout.flush()
+    except (AttributeError, OSError, ValueError):
+        pass
     saved = os.dup(fd)
     try:
         with open(os.devnull, "w") as devnull:

@@ -92,6 +92,12 @@ CAMERA_FRAMES: dict[str, str] = {"left_eye": "CameraLeftEye_optical_frame",
                                  "right_eye": "CameraRightEye_optical_frame"}
 """Camera name → optical frame of the derived URDF."""
 
+SOLVER_ITERATIONS = 150
+"""PyBullet constraint-solver iterations per step. With PyBullet's default-ish 30 the solver
+stops before the joint motors and the two hand–tray constraints agree, and a moving arm
+back-drives the other one with almost no force; 150 makes the held tray a stiff closed chain
+(the solver exits early once converged, so the cost grows much less than 5×)."""
+
 _COLLIDING_LINKS = ("l_wrist", "r_wrist")
 
 
@@ -229,7 +235,7 @@ def build_physics(*, physics_hz: float, preset: str) -> PhysicsScene:
     client = p.connect(p.DIRECT)
     p.setGravity(0, 0, -9.81, physicsClientId=client)
     p.setTimeStep(1.0 / physics_hz, physicsClientId=client)
-    p.setPhysicsEngineParameter(numSolverIterations=30, deterministicOverlappingPairs=1, physicsClientId=client)
+    p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, deterministicOverlappingPairs=1, physicsClientId=client)
     flags = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_MERGE_FIXED_LINKS
     with quiet_stdout():
         robot = p.loadURDF(str(physics_urdf_path()), [0, 0, -TORSO_HEIGHT_ABOVE_BASE], useFixedBase=True,

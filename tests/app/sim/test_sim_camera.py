@@ -1,0 +1,59 @@
+"""The eye camera: intrinsics honoured to the pixel, targets and picture in view, determinism."""
+
+import numpy as np
+
+from app.robot.sim import SimConfig, SimRobot
+from servo.vision.targets import FourBlobTarget, PlanarPicture
+
+
+def _red_blob_centroid(image: np.ndarray, near_uv: np.ndarray, radius: int = 12) -> np.ndarray:
+    b, g, r = (image[..., k].astype(int) for k in range(3))
+    red = (r > 150) & (g < 90) & (b < 90)
+    v, u = np.nonzero(red)
+    keep = np.hypot(u - near_uv[0], v - near_uv[1]) < radius
+    assert keep.sum() >= 5, "no red blob near its predicted pixel"
+    return np.array([u[keep].mean(), v[keep].mean()])
+
+
+def test_red_blob_projects_to_the_pixel_the_intrinsics_predict(maze_sim):
+    frame = maze_sim.image("left_eye")
+    truth = maze_sim.truth()
+    K = maze_sim._true_intrinsics["left_eye"]
+    for side in ("left", "right"):
+        cMh = truth.cMh(side)
+        red_h = FourBlobTarget().points_h[0]
+        predicted = K.project(cMh.act(red_h))
+        measured = _red_blob_centroid(frame.image, predicted)
+        assert np.linalg.norm(measured - predicted) <= 1.0, (side, measured, predicted)
+
+
+def test_both_hand_targets_and_the_tray_picture_are_in_view_from_the_holding_posture(maze_sim):
+    frame = maze_sim.image("left_eye")
+    assert frame.image.shape == (240, 320, 3) and frame.image.dtype == np.uint8
+    truth = maze_sim.truth()
+    K = maze_sim._true_intrinsics["left_eye"]
+    half = FourBlobTarget().plate_size / 2
+    plate = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
+    for side in ("left", "right"):
+        uv = K.project(np.array([truth.cMh(side).act(x) for x in plate]))
+        assert np.all((uv >= 0) & (uv < [320, 240])), (side, uv)
+    uv = K.project(np.array([truth.cMo().act(x) for x in PlanarPicture().corners_o]))
+    assert np.all((uv >= 0) & (uv < [320, 240])), uv
+    inner = frame.image[int(uv[:, 1].min()) + 5:int(uv[:, 1].max()) - 5, int(uv[:, 0].min()) + 5:int(uv[:, 0].max()) - 5]
+    assert inner.std() > 30  # texture-rich
+    distance = np.linalg.norm(truth.cMo().translation)
+    assert 0.35 <= distance <= 0.45
+
+
+def test_two_runs_with_the_same_seed_give_identical_images():
+    images = []
+    for _ in range(2):
+        sim = SimRobot(SimConfig(seed=3, preset="maze", image_noise_std=3.0))
+        try:
+            sim.set_joint_velocities(["NeckYaw"], [0.1])
+            sim.step_frame()
+            sim.step_frame()
+            images.append(np.array(sim.image("left_eye").image))
+        finally:
+            sim.shutdown()
+    assert np.array_equal(images[0], images[1])
