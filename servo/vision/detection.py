@@ -106,6 +106,8 @@ def check_image(image: object, intrinsics: CameraIntrinsics | None = None) -> tu
         raise ServoError(f"image must be a numpy uint8 array (H, W, 3) BGR or (H, W) gray, got {type(image).__name__}")
     if image.dtype != np.uint8:
         raise ServoError(f"image must have dtype uint8, got {image.dtype}")
+    if image.size == 0:
+        raise ServoError(f"image is empty, shape {image.shape}")
     if image.ndim == 3 and image.shape[2] == 3:
         bgr = image
         gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
@@ -113,8 +115,6 @@ def check_image(image: object, intrinsics: CameraIntrinsics | None = None) -> tu
         bgr, gray = None, image
     else:
         raise ServoError(f"image must have shape (H, W, 3) BGR or (H, W) gray, got {image.shape}")
-    if image.size == 0:
-        raise ServoError(f"image is empty, shape {image.shape}")
     if intrinsics is not None and (gray.shape[1], gray.shape[0]) != (intrinsics.width, intrinsics.height):
         raise ServoError(
             f"image is {gray.shape[1]}×{gray.shape[0]} but the intrinsics are for "

@@ -1,0 +1,310 @@
+"""Model-based pose of the box and the can: keypoints against the textured model, then template tracking.
+
+The model is a set of textured surfaces in the object frame o: the box's six planar faces
+(`BoxModel`), the can's label wrapped on its cylinder (`CanModel`).
+
+Detection (no track): SIFT keypoints of the image matched (ratio test) to keypoints of every
+texture, each carrying its 3-D point on the model (X_o, metres); cMo by `cv2.solvePnPRansac`
+(SQPnP, 3 px) on these 2-D/3-D matches, refined by LM on the inliers; then one tracking step.
+
+Tracking: the model is ray-cast at the previous pose in the object's image window — each
+pixel gets the texture it sees and the 3-D model point X_o it sees (exact) — giving a template
+image; its corners are followed to the current image by pyramidal Lucas–Kanade with a
+forward–backward check, and cMo is re-estimated from (X_o, pixel) pairs by RANSAC PnP started
+from the previous pose. Registering to the model each frame means no drift.
+
+Quality = inlier fraction × min(1, inliers / (2·min_inliers)); the track is lost below
+`min_quality` or with fewer than `min_inliers` inliers.
+
+For the can the rotation about its axis is defined by the label here but not needed downstream:
+`axis_c(cMo)` gives the axis (a point and a direction in c).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import pinocchio as pin
+
+from servo.camera import CameraIntrinsics
+from servo.errors import ServoError
+from servo.vision.detection import Detection, check_image, check_intrinsics
+from servo.vision.pose import project, solve_pnp_ransac
+from servo.vision.targets import BOX_FACES, BoxModel, CanModel
+
+_SIMULATED_TILTS = ((1.0, 1.0), (0.6, 1.0), (0.4, 1.0), (1.0, 0.6))
+_LK = dict(winSize=(11, 11), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+
+
+@dataclass(frozen=True, slots=True)
+class _Surface:
+    """One textured surface: a rectangle (corners_o (4, 3) TL TR BR BL) or a cylinder (radius, height)."""
+
+    pyramid: tuple[np.ndarray, ...]  # gray textures, level k = 2^-k scale
+    corners_o: np.ndarray | None = None
+    radius: float = 0.0
+    height: float = 0.0
+
+    @property
+    def size_m(self) -> float:
+        if self.corners_o is not None:
+            return float(np.linalg.norm(self.corners_o[1] - self.corners_o[0]))
+        return 2 * np.pi * self.radius
+
+
+def _pyramid(gray: np.ndarray, smallest: int = 24) -> tuple[np.ndarray, ...]:
+    levels = [gray]
+    while min(levels[-1].shape) > 2 * smallest:
+        levels.append(cv2.pyrDown(levels[-1]))
+    return tuple(levels)
+
+
+def _uv_to_o(s: _Surface, uv: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Model points (N, 3) of texture pixels uv (N, 2) of a texture of that (rows, cols) shape."""
+    rows, cols = shape
+    a = (uv[:, 0:1] + 0.5) / cols
+    b = (uv[:, 1:2] + 0.5) / rows
+    if s.corners_o is not None:
+        P = s.corners_o
+        return P[0] + a * (P[1] - P[0]) + b * (P[3] - P[0])
+    th = 2 * np.pi * a[:, 0]
+    z = s.height / 2 - b[:, 0] * s.height
+    return np.stack([s.radius * np.cos(th), s.radius * np.sin(th), z], axis=1)
+
+
+class ModelTracker:
+    """Detects and tracks a rigid textured model (box faces, can label); `update` returns cMo.
+
+    Build it with `ModelTracker.box(textures)` or `ModelTracker.can(label)`.
+
+    Parameters
+    ----------
+    surfaces: the textured surfaces of the model (built by the class methods).
+    extent_o: points (N, 3) bounding the model in o (its image window is their projection).
+    min_inliers: fewest inlier matches to accept a pose; typical 10.
+    min_quality: quality below which the track is lost, in [0, 1]; typical 0.3.
+    n_track: corners followed per frame; typical 80.
+    """
+
+    def __init__(self, surfaces: list[_Surface], extent_o: np.ndarray, *, min_inliers: int = 10,
+                 min_quality: float = 0.3, n_track: int = 80) -> None:
+        self.surfaces = surfaces
+        self.extent_o = np.asarray(extent_o, float)
+        self.min_inliers = min_inliers
+        self.min_quality = min_quality
+        self.n_track = n_track
+        ref_sift = cv2.SIFT_create(nfeatures=400, contrastThreshold=0.02)
+        pts, descs = [], []
+        for s in surfaces:
+            for k in (1, 2, 3):
+                lvl = s.pyramid[min(k, len(s.pyramid) - 1)]
+                for sx, sy in _SIMULATED_TILTS:  # foreshortened views (ASIFT-like)
+                    view = lvl if (sx, sy) == (1.0, 1.0) else cv2.resize(lvl, None, fx=sx, fy=sy,
+                                                                         interpolation=cv2.INTER_AREA)
+                    if min(view.shape) < 16:
+                        continue
+                    kps, d = ref_sift.detectAndCompute(view, None)
+                    if d is None:
+                        continue
+                    # level pixel → full texture pixel (cv2.pyrDown: level pixel i sits on full pixel 2^k·i)
+                    uv = np.array([kp.pt for kp in kps]) / [sx, sy] * 2 ** min(k, len(s.pyramid) - 1)
+                    pts.append(_uv_to_o(s, uv, s.pyramid[0].shape[:2]))
+                    descs.append(d)
+        if not descs:
+            raise ServoError("the model's textures have no keypoints: it cannot be detected")
+        self._ref_X = np.vstack(pts)
+        self._matcher = cv2.FlannBasedMatcher(dict(algorithm=1, trees=4), dict(checks=32))
+        self._matcher.add([np.vstack(descs)])
+        self._matcher.train()
+        self._sift = cv2.SIFT_create(nfeatures=500, contrastThreshold=0.02)
+        self._cMo: pin.SE3 | None = None
+
+    @classmethod
+    def box(cls, textures: dict[str, np.ndarray], model: BoxModel = BoxModel(), **kw) -> ModelTracker:
+        """A box tracker from its face textures {face name: (H, W, 3) BGR}, faces as in `BoxModel`."""
+        missing = [f for f in BOX_FACES if f not in textures]
+        if missing:
+            raise ServoError(f"box textures missing for faces {missing}; expected {BOX_FACES}")
+        surfaces = [_Surface(_pyramid(check_image(textures[f])[0]), corners_o=model.face_corners_o(f)) for f in BOX_FACES]
+        a, b, c = (s / 2 for s in model.size)
+        extent = np.array([[x, y, z] for x in (-a, a) for y in (-b, b) for z in (-c, c)])
+        return cls(surfaces, extent, **kw)
+
+    @classmethod
+    def can(cls, label: np.ndarray, model: CanModel = CanModel(), **kw) -> ModelTracker:
+        """A can tracker from its unwrapped label (H, W, 3) BGR, wrapped as in `CanModel`."""
+        surfaces = [_Surface(_pyramid(check_image(label)[0]), radius=model.radius, height=model.height)]
+        r, h = model.radius, model.height / 2
+        ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+        extent = np.array([[r * np.cos(t), r * np.sin(t), z] for t in ang for z in (-h, h)])
+        return cls(surfaces, extent, **kw)
+
+    def reset(self) -> None:
+        """Forget the track."""
+        self._cMo = None
+
+    def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
+        """The object in `image` (H, W, 3) BGR or (H, W) gray uint8."""
+        check_intrinsics(intrinsics)
+        gray, _ = check_image(image, intrinsics)
+        if self._cMo is not None:
+            det = self._track(gray, intrinsics, stamp, "tracked")
+            if det is None:
+                self.reset()
+                return Detection.not_found(stamp=stamp, lost=True)
+            return det
+        cMo = self._detect_pose(gray, intrinsics)
+        if cMo is None:
+            return Detection.not_found(stamp=stamp)
+        self._cMo = cMo
+        det = self._track(gray, intrinsics, stamp, "detected")
+        if det is None:
+            self.reset()
+            return Detection.not_found(stamp=stamp)
+        return det
+
+    # -- detection ----------------------------------------------------------------------------
+    def _detect_pose(self, gray: np.ndarray, intrinsics: CameraIntrinsics) -> pin.SE3 | None:
+        kps, desc = self._sift.detectAndCompute(gray, None)
+        if desc is None or len(kps) < self.min_inliers:
+            return None
+        matches = self._matcher.knnMatch(desc, k=2)
+        good = [m[0] for m in matches if len(m) == 2 and m[0].distance < 0.85 * m[1].distance]
+        if len(good) < self.min_inliers:
+            return None
+        uv = np.array([kps[m.queryIdx].pt for m in good])
+        X = self._ref_X[[m.trainIdx for m in good]]
+        # fewer inliers suffice here: the tracking step that follows verifies the pose densely
+        sol = solve_pnp_ransac(X, uv, intrinsics, threshold_px=3.0, min_inliers=max(6, self.min_inliers - 2))
+        if sol is None:
+            return None
+        cMo, _, _ = sol
+        z = (self.extent_o @ cMo.rotation.T + cMo.translation)[:, 2]
+        if np.any(z < 0.05) or np.any(z > 5.0):  # implausible: behind or absurdly far
+            return None
+        return cMo
+
+    # -- tracking -----------------------------------------------------------------------------
+    def _template(self, gray: np.ndarray, cMo: pin.SE3, intrinsics: CameraIntrinsics):
+        """Template (H, W) uint8, its valid mask, and model points map (H, W, 3) in the window."""
+        h, w = gray.shape
+        q = project(cMo, self.extent_o, intrinsics)
+        if not np.all(np.isfinite(q)):
+            return None
+        x0, y0 = np.floor(q.min(axis=0)).astype(int) - 2
+        x1, y1 = np.ceil(q.max(axis=0)).astype(int) + 3
+        x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1), min(h, y1)
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            return None
+        us, vs = np.meshgrid(np.arange(x0, x1, dtype=float), np.arange(y0, y1, dtype=float))
+        d = np.stack([(us - intrinsics.u0) / intrinsics.px, (vs - intrinsics.v0) / intrinsics.py, np.ones_like(us)], -1)
+        R, p = cMo.rotation, cMo.translation
+        zbuf = np.full(us.shape, np.inf)
+        colour = np.zeros(us.shape, np.float32)
+        Xmap = np.zeros(us.shape + (3,))
+        focal = intrinsics.px
+        depth_c = float(np.mean((self.extent_o @ R.T + p)[:, 2]))
+        for s in self.surfaces:
+            factor = s.pyramid[0].shape[1] / max(s.size_m * focal / depth_c, 1.0)
+            k = int(np.clip(np.floor(np.log2(max(factor, 1.0))), 0, len(s.pyramid) - 1))
+            tex = s.pyramid[k]
+            th, tw = s.pyramid[0].shape  # full-resolution sizes; level coordinates = full / 2^k
+            lk = 2.0**k
+            if s.corners_o is not None:
+                P = s.corners_o @ R.T + p
+                eu, ev = P[1] - P[0], P[3] - P[0]
+                n = np.cross(eu, ev)  # = -(outward) × … : outward is -n for image-like faces
+                if -n @ P[0] >= 0:  # back face: the camera is not on its outward side
+                    continue
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t = (P[0] @ n) / (d @ n)
+                X = d * t[..., None] - P[0]
+                a = X @ eu / (eu @ eu)
+                b = X @ ev / (ev @ ev)
+                ok = (t > 0) & (a >= 0) & (a < 1) & (b >= 0) & (b < 1) & (t < zbuf)
+                if not ok.any():
+                    continue
+                mx, my = (a * tw - 0.5) / lk, (b * th - 0.5) / lk
+                Xo = s.corners_o[0] + a[..., None] * (s.corners_o[1] - s.corners_o[0]) + b[..., None] * (
+                    s.corners_o[3] - s.corners_o[0])
+            else:
+                do = d @ R
+                qo = -R.T @ p
+                A = do[..., 0] ** 2 + do[..., 1] ** 2
+                B = 2 * (qo[0] * do[..., 0] + qo[1] * do[..., 1])
+                C = qo[0] ** 2 + qo[1] ** 2 - s.radius**2
+                disc = B * B - 4 * A * C
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t = (-B - np.sqrt(np.maximum(disc, 0))) / (2 * A)
+                zo = qo[2] + t * do[..., 2]
+                ok = (disc > 0) & (t > 0) & (np.abs(zo) <= s.height / 2) & (t < zbuf)
+                if not ok.any():
+                    continue
+                xo, yo = qo[0] + t * do[..., 0], qo[1] + t * do[..., 1]
+                # avoid grazing angles near the silhouette (texture too distorted to track)
+                cosang = -(xo * do[..., 0] + yo * do[..., 1]) / (s.radius * np.linalg.norm(do, axis=-1))
+                ok &= cosang > 0.35
+                theta = np.mod(np.arctan2(yo, xo), 2 * np.pi)
+                mx = (theta / (2 * np.pi) * tw - 0.5) / lk
+                my = ((s.height / 2 - zo) / s.height * th - 0.5) / lk
+                Xo = np.stack([xo, yo, zo], -1)
+            mode = cv2.BORDER_WRAP if s.corners_o is None else cv2.BORDER_REPLICATE
+            sample = cv2.remap(tex, mx.astype(np.float32), my.astype(np.float32), cv2.INTER_LINEAR, borderMode=mode)
+            colour[ok] = sample[ok]
+            Xmap[ok] = Xo[ok]
+            zbuf = np.where(ok, t, zbuf)
+        valid = np.isfinite(zbuf)
+        if valid.sum() < 100:
+            return None
+        roi = gray[y0:y1, x0:x1]
+        mu_a, sd_a = float(colour[valid].mean()), float(colour[valid].std()) + 1e-6
+        mu_b, sd_b = float(roi[valid].mean()), float(roi[valid].std()) + 1e-6
+        tpl = gray.copy()
+        patch = roi.astype(np.float32).copy()
+        patch[valid] = (colour[valid] - mu_a) * (sd_b / sd_a) + mu_b
+        tpl[y0:y1, x0:x1] = np.clip(patch, 0, 255).astype(np.uint8)
+        mask = np.zeros((h, w), np.uint8)
+        mask[y0:y1, x0:x1][valid] = 255
+        mask = cv2.erode(mask, np.ones((5, 5), np.uint8))
+        Xfull = np.zeros((h, w, 3))
+        Xfull[y0:y1, x0:x1] = Xmap
+        return tpl, mask, Xfull
+
+    def _track(self, gray: np.ndarray, intrinsics: CameraIntrinsics, stamp: float, status: str) -> Detection | None:
+        out = self._template(gray, self._cMo, intrinsics)
+        if out is None:
+            return None
+        tpl, mask, Xfull = out
+        p0 = cv2.goodFeaturesToTrack(tpl, maxCorners=self.n_track, qualityLevel=0.01, minDistance=4, mask=mask,
+                                     blockSize=3)
+        if p0 is None or len(p0) < self.min_inliers:
+            return None
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(tpl, gray, p0, None, **_LK)
+        pb, st2, _ = cv2.calcOpticalFlowPyrLK(gray, tpl, p1, None, **_LK)
+        ok = (st.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((pb - p0).reshape(-1, 2), axis=1) < 1.0)
+        if ok.sum() < self.min_inliers:
+            return None
+        ij = np.rint(p0.reshape(-1, 2)[ok]).astype(int)
+        X = Xfull[ij[:, 1], ij[:, 0]]
+        uv = p1.reshape(-1, 2)[ok].astype(np.float64) + (ij - p0.reshape(-1, 2)[ok])  # shift to the pixel centre
+        sol = solve_pnp_ransac(X, uv, intrinsics, threshold_px=2.0, min_inliers=self.min_inliers, guess=self._cMo)
+        if sol is None:
+            return None
+        cMo, inl, rms = sol
+        n_inl = int(inl.sum())
+        quality = (n_inl / len(p0)) * min(1.0, n_inl / (2.0 * self.min_inliers))
+        if quality < self.min_quality:
+            return None
+        self._cMo = cMo
+        return Detection(found=True, status=status, stamp=stamp, cMo=cMo,  # type: ignore[arg-type]
+                         points=project(cMo, self.extent_o, intrinsics), quality=float(quality), rms_px=rms)
+
+
+def axis_c(cMo: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+    """The can's axis in c: (centre (3,), unit direction (3,) of o's z), from its cMo."""
+    return cMo.translation.copy(), cMo.rotation[:, 2].copy()
+
+
+__all__ = ["ModelTracker", "axis_c"]
