@@ -28,9 +28,9 @@ from servo.geometry import check_array
 
 #: Singular values below SV_THRESHOLD · σ_max are treated as zero by `pseudo_inverse`.
 SV_THRESHOLD = 1e-6
-# The eigen-decomposition of J Jᵀ (fast path) is used when every kept eigenvalue λ_i = σ_i² is at
-# least this fraction of λ_max, so that the squared condition number costs < 1e-8 of accuracy;
-# otherwise the SVD of J is taken.
+# J⁺ = Jᵀ(JJᵀ)⁻¹ (fast path, full rank) or Jᵀ U diag(1/λ_i) Uᵀ (rank-deficient) are used when
+# every kept eigenvalue λ_i = σ_i² of JJᵀ is at least this fraction of λ_max, so that the squared
+# condition number costs < 1e-8 of accuracy; otherwise the SVD of J is taken.
 _EIG_CONDITION = 1e-8
 
 
@@ -53,46 +53,49 @@ def _pinv(J: np.ndarray, threshold: float = SV_THRESHOLD) -> np.ndarray:
     k, n = J.shape
     wide = k <= n
     A = J @ J.T if wide else J.T @ J
-    w, U = _eigh(A)  # ascending eigenvalues σ_i²
-    wl = w.tolist()
+    wl = _eigvalsh(A).tolist()  # ascending σ_i²
     w_max = wl[-1]
     if not w_max > 0.0:
         if math.isfinite(w_max):
             return np.zeros((n, k))
-        return _pinv_svd(J, threshold)  # eigh failed (NaN): the SVD raises or answers
+        return _pinv_svd(J, threshold)  # LAPACK failed (NaN): the SVD raises or answers
     if wl[0] >= _EIG_CONDITION * w_max:  # full rank, well conditioned: the common case
-        B = (U / w) @ U.T
+        B = _inv(A)
     else:
         cut = (threshold * threshold) * w_max
         kept = [x for x in wl if x > cut]
         if kept[0] < _EIG_CONDITION * w_max:
             return _pinv_svd(J, threshold)
+        w, U = _eigh(A)
+        wl = w.tolist()
         B = (U * [1.0 / x if x > cut else 0.0 for x in wl]) @ U.T
     return J.T @ B if wide else B @ J.T
 
 
-def _eigh_public(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return np.linalg.eigh(A)
-
-
-def _select_eigh():
-    """numpy's LAPACK eigh gufunc without its Python wrapper (half the time on 6×6) if it is
-    there and agrees with `np.linalg.eigh`; otherwise the public function."""
+def _select_lapack():
+    """numpy's LAPACK gufuncs (eigvalsh, eigh, inv) without their Python wrappers (half the time
+    on 6×6) if they are there and agree with the public functions; otherwise the public ones."""
+    public = (np.linalg.eigvalsh, lambda A: tuple(np.linalg.eigh(A)), np.linalg.inv)
     try:
         from numpy.linalg import _umath_linalg
 
-        raw = _umath_linalg.eigh_lo
+        raw = (_umath_linalg.eigvalsh_lo, _umath_linalg.eigh_lo, _umath_linalg.inv)
         A = np.array([[2.0, 1.0], [1.0, 3.0]])
-        w, U = raw(A)
-        w_ref, _ = np.linalg.eigh(A)
-        if np.allclose(w, w_ref) and np.allclose(U @ np.diag(w) @ U.T, A):
+        w_ref = np.linalg.eigvalsh(A)
+        w, U = raw[1](A)
+        if (
+            np.allclose(raw[0](A), w_ref)
+            and np.allclose(w, w_ref)
+            and np.allclose(U @ np.diag(w) @ U.T, A)
+            and np.allclose(raw[2](A) @ A, np.eye(2))
+        ):
             return raw
-    except Exception:  # noqa: BLE001 - any failure: use the public function
+    except Exception:  # noqa: BLE001 - any failure: use the public functions
         pass
-    return _eigh_public
+    return public
 
 
-_eigh = _select_eigh()
+_eigvalsh, _eigh, _inv = _select_lapack()
 
 
 def _pinv_svd(J: np.ndarray, threshold: float) -> np.ndarray:

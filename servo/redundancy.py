@@ -173,22 +173,61 @@ def joint_limit_avoidance(
 
 
 def _joint_limit_avoidance(q: np.ndarray, q_dot: np.ndarray, P: np.ndarray, limits: JointLimits) -> np.ndarray:
-    """`joint_limit_avoidance` with precomputed thresholds, unchecked."""
-    q2 = np.zeros(q.shape[0])
-    k = 1.0 + limits.lambda_tune
+    """`joint_limit_avoidance` with precomputed thresholds and a full P, unchecked."""
+    active = _active_joints(q, limits)
+    if not active:
+        return np.zeros(q.shape[0])
+    return _avoidance_from_columns(active, q_dot, P[:, [a[0] for a in active]], limits.lambda_tune)
+
+
+def _active_joints(q: np.ndarray, limits: JointLimits) -> list[tuple[int, float, float, float, float]]:
+    """(i, q_i, g_i, q_l0, q_l1) of every joint past its q_l0, g_i = +1 near q_max, -1 near q_min."""
+    active = []
     for i, (qi, (l0_min, l0_max, l1_min, l1_max)) in enumerate(zip(q.tolist(), limits._bounds)):
-        if l0_min <= qi <= l0_max:
-            continue
         if qi > l0_max:
-            g, l0, l1 = 1.0, l0_max, l1_max
-        else:
-            g, l0, l1 = -1.0, l0_min, l1_min
-        P_ii = abs(float(P[i, i]))
+            active.append((i, qi, 1.0, l0_max, l1_max))
+        elif qi < l0_min:
+            active.append((i, qi, -1.0, l0_min, l1_min))
+    return active
+
+
+def _avoidance_from_columns(
+    active: list[tuple[int, float, float, float, float]], q_dot: np.ndarray, P_cols: np.ndarray, lambda_tune: float
+) -> np.ndarray:
+    """q̇2 (n,) from the active joints and the matching columns P[:, i] (n, len(active)) of P."""
+    k = 1.0 + lambda_tune
+    coefficients = []
+    for j, (i, qi, g, l0, l1) in enumerate(active):
+        P_ii = abs(float(P_cols[i, j]))
         b = abs(float(q_dot[i])) / P_ii if P_ii > 1e-9 else 1.0
         if (qi - l1) * g >= 0.0:  # beyond q_l1
             c = k * b
         else:
             lam_l = 1.0 / (1.0 + math.exp(-12.0 * (qi - l0) / (l1 - l0) + 6.0))
             c = lam_l * k * min(b, 1.0)
-        q2 -= (c * g) * P[:, i]
-    return q2
+        coefficients.append(-c * g)
+    return P_cols @ coefficients
+
+
+def _projector_columns(
+    J: np.ndarray, J_pinv: np.ndarray, e: np.ndarray | None, e0: float, e1: float, cols: list[int]
+) -> np.ndarray:
+    """P[:, cols] (n, len(cols)) of the large projection operator (e None: of I - J⁺J), without forming P.
+
+    P[:, cols] = I[:, cols] - (1 - σ)·J⁺J[:, cols] - σ·g g[cols]ᵀ/(gᵀg), g = Jᵀe.
+    """
+    single = len(cols) == 1
+    J_c = J[:, cols[0] : cols[0] + 1] if single else J[:, cols]
+    sigma = 0.0 if e is None else projection_sigmoid(math.sqrt(float(e @ e)), e0, e1)
+    if sigma == 0.0:
+        P_cols = -(J_pinv @ J_c)
+    else:
+        P_cols = (sigma - 1.0) * (J_pinv @ J_c) if sigma < 1.0 else np.zeros((J.shape[1], len(cols)))
+        g = J.T @ e  # type: ignore[operator]
+        gg = float(g @ g)
+        if gg > 1e-24:
+            g_c = float(g[cols[0]]) if single else g[cols]
+            P_cols -= g[:, None] * ((sigma / gg) * g_c)
+    for j, i in enumerate(cols):
+        P_cols[i, j] += 1.0
+    return P_cols

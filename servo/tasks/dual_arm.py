@@ -30,7 +30,7 @@ from servo.features.pbvs import pose_error
 from servo.gain import Gain
 from servo.geometry import as_homogeneous, as_se3, shaped_array
 from servo.law import ContinuityTerm, _pinv
-from servo.redundancy import JointLimits, _identity, _joint_limit_avoidance
+from servo.redundancy import JointLimits, _active_joints, _avoidance_from_columns, _projector_columns
 from servo.tasks.task import _task_velocity, check_jacobian_product, check_options
 
 
@@ -105,6 +105,8 @@ def master_slave_velocities(
     J_o_slave_pinv = _pinv(J_o_slave)
     q_dot_slave = J_o_slave_pinv @ v_o
     if limits_slave is not None:
-        P = _identity(J_o_slave.shape[1]) - J_o_slave_pinv @ J_o_slave
-        q_dot_slave = q_dot_slave + _joint_limit_avoidance(q_slave, q_dot_slave, P, limits_slave)  # type: ignore[arg-type]
+        active = _active_joints(q_slave, limits_slave)  # type: ignore[arg-type]
+        if active:  # columns of P = I - J⁺J for the joints near their limits
+            P_cols = _projector_columns(J_o_slave, J_o_slave_pinv, None, 0.0, 1.0, [a[0] for a in active])
+            q_dot_slave = q_dot_slave + _avoidance_from_columns(active, q_dot_slave, P_cols, limits_slave.lambda_tune)
     return DualArmCommand(master.q_dot, q_dot_slave, v_o, e, master.lam)

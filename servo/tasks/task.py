@@ -19,7 +19,14 @@ from servo.errors import ServoError
 from servo.gain import Gain
 from servo.geometry import check_array
 from servo.law import ContinuityTerm, _control_law, _pinv
-from servo.redundancy import JointLimits, _joint_limit_avoidance, _large_projection_operator
+from servo.redundancy import (
+    JointLimits,
+    _active_joints,
+    _avoidance_from_columns,
+    _joint_limit_avoidance,
+    _large_projection_operator,
+    _projector_columns,
+)
 
 
 class Task(NamedTuple):
@@ -139,8 +146,15 @@ def _task_velocity(
     q_dot_1, lam = _control_law(J, J_pinv, e, gain, de_dt, continuity, t)
     if limits is None and q_dot_extra is None:
         return Command(q_dot_1, q_dot_1, np.zeros_like(q_dot_1), e, lam)
-    P = _large_projection_operator(J, e, e0, e1, J_pinv)
-    q_dot_2 = _joint_limit_avoidance(q, q_dot_1, P, limits) if limits is not None else np.zeros_like(q_dot_1)
-    if q_dot_extra is not None:
-        q_dot_2 += P @ q_dot_extra
+    if q_dot_extra is not None:  # the full P is needed
+        P = _large_projection_operator(J, e, e0, e1, J_pinv)
+        q_dot_2 = P @ q_dot_extra
+        if limits is not None:
+            q_dot_2 += _joint_limit_avoidance(q, q_dot_1, P, limits)  # type: ignore[arg-type]
+        return Command(q_dot_1 + q_dot_2, q_dot_1, q_dot_2, e, lam)
+    active = _active_joints(q, limits)  # type: ignore[arg-type]
+    if not active:  # no joint near its limits: no secondary task, P is not needed
+        return Command(q_dot_1, q_dot_1, np.zeros_like(q_dot_1), e, lam)
+    P_cols = _projector_columns(J, J_pinv, e, e0, e1, [a[0] for a in active])
+    q_dot_2 = _avoidance_from_columns(active, q_dot_1, P_cols, limits.lambda_tune)  # type: ignore[union-attr]
     return Command(q_dot_1 + q_dot_2, q_dot_1, q_dot_2, e, lam)

@@ -108,3 +108,15 @@ def test_joint_limit_avoidance_refuses_wrong_sizes():
         joint_limit_avoidance(np.zeros(2), np.zeros(3), Q_MIN, Q_MAX, np.eye(3))
     with pytest.raises(ServoError, match="P must have shape"):
         joint_limit_avoidance(np.zeros(3), np.zeros(3), Q_MIN, Q_MAX, np.eye(4))
+
+
+@pytest.mark.parametrize("scale", [0.01, 0.3, 2.0])
+def test_projector_columns_are_columns_of_lpo(rng, scale):
+    from servo.law import pseudo_inverse
+    from servo.redundancy import _projector_columns
+
+    J, e = rng.normal(size=(6, 7)), scale * rng.normal(size=6)
+    P = large_projection_operator(J, e)
+    for cols in ([3], [0, 6], [1, 2, 5]):
+        np.testing.assert_allclose(_projector_columns(J, pseudo_inverse(J), e, 0.1, 0.7, cols), P[:, cols], atol=1e-12)
+    np.testing.assert_allclose(_projector_columns(J, pseudo_inverse(J), None, 0.1, 0.7, [2, 4]), null_projector(J)[:, [2, 4]], atol=1e-12)
