@@ -57,8 +57,12 @@ class PlayerConfig:
     """Stiffness of the centring across the corridor (1/s²)."""
     k_d: float = 4.0
     """Damping across the corridor (1/s)."""
-    lead: float = 0.3
-    """Look-ahead (seconds) on the distance left, to absorb the tray's lag (≈ its time constant)."""
+    lead: float = 0.5
+    """Look-ahead (seconds) on the distance left, to absorb the tray's lag (0 … 2; about the lag's
+    time constant or more: 0.5 s solves with no falls for lags of 0.3–1 s)."""
+    rolling_resistance: float = 0.005
+    """The rolling resistance μ_rr the player expects: it adds (5/7)·μ_rr·g along its command so
+    that small corrections are not lost in the ball's static resistance (0 … 0.05)."""
     hole_cost: float = 4.0
     """Extra path cost of a cell next to a hole (cells)."""
     turn_tolerance: float = 0.25
@@ -70,7 +74,7 @@ class PlayerConfig:
         for name in ("v_max", "v_max_near_hole", "a_brake", "k_v", "k_p", "k_d"):
             if not getattr(self, name) > 0:
                 raise GameError(f"PlayerConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("v_wall", "lead", "hole_cost"):
+        for name in ("v_wall", "lead", "hole_cost", "rolling_resistance"):
             if not getattr(self, name) >= 0:
                 raise GameError(f"PlayerConfig.{name} must be ≥ 0, got {getattr(self, name)!r}")
         if not 0 < self.turn_tolerance < 0.5:
@@ -189,6 +193,10 @@ class AutoPlayer:
         return tilt_for_acceleration(self._cap(a_d * d + a_n * n), cfg.tilt_limit)
 
     def _cap(self, a: np.ndarray) -> np.ndarray:
+        """Add the rolling-resistance feed-forward along a, then cap ‖a‖ at a_max."""
         a_max = self.config.a_max
         norm = float(np.hypot(*a))
+        if norm > 1e-9:
+            a = a * (1.0 + ROLLING_FACTOR * self.config.rolling_resistance * G / norm)
+            norm = float(np.hypot(*a))
         return a if norm <= a_max else a * (a_max / norm)

@@ -44,6 +44,7 @@ EventKind = Literal["start", "fall", "goal"]
 tMm_FLAT = np.eye(4)
 tMm_FLAT[:3, :3] = tRm_FLAT
 tMm_FLAT[:3, 3] = (0.3, 0.0, -0.1)
+_G_FLAT = gravity_in_maze(tMm_FLAT)
 
 
 def tilted_pose(tilt: Tilt | tuple[float, float], tMm0: np.ndarray = tMm_FLAT) -> np.ndarray:
@@ -122,6 +123,7 @@ class GameEngine:
         self._lock = threading.RLock()
         self._stamps: list[float] = []
         self._poses: list[np.ndarray] = []
+        self._gravities: list[np.ndarray] = []
         self._time = float(start_time)
         self._requested = self._time
         self._t_start: float | None = None
@@ -130,7 +132,7 @@ class GameEngine:
         self._falls = 0
         self._events: list[GameEvent] = []
         self._elapsed = 0.0
-        self._g_m = gravity_in_maze(tMm_FLAT)
+        self._g_m = _G_FLAT
         self._state = self._snapshot()
 
     # --- inputs -------------------------------------------------------------------------------
@@ -143,19 +145,21 @@ class GameEngine:
         if not np.isfinite(stamp):
             raise GameError(f"a tray pose's stamp must be finite seconds, got {stamp!r}")
         M = tMm.homogeneous if isinstance(tMm, pin.SE3) else np.array(tMm, dtype=float)
-        gravity_in_maze(M)  # checks the shape and the rotation
+        g_m = gravity_in_maze(M)  # checks the shape and the rotation
         if M.shape != (4, 4):
             raise GameError(f"tMm must be a 4×4 pose or a pinocchio SE3, got shape {M.shape}")
         with self._lock:
             i = bisect.bisect_right(self._stamps, stamp)
             self._stamps.insert(i, float(stamp))
             self._poses.insert(i, M)
+            self._gravities.insert(i, g_m)
             if len(self._stamps) > self.POSE_BUFFER:
-                del self._stamps[0], self._poses[0]
+                del self._stamps[0], self._poses[0], self._gravities[0]
 
-    def _pose_at(self, t: float) -> np.ndarray:
+    def _gravity_at(self, t: float) -> np.ndarray:
+        """g_m of the pose with the latest stamp ≤ t (a flat tray before the first pose)."""
         i = bisect.bisect_right(self._stamps, t)
-        return self._poses[i - 1] if i > 0 else tMm_FLAT
+        return self._gravities[i - 1] if i > 0 else _G_FLAT
 
     # --- stepping -----------------------------------------------------------------------------
     @property
@@ -190,7 +194,7 @@ class GameEngine:
                 if self._status == "won":
                     self._time += h
                     continue
-                self._g_m = gravity_in_maze(self._pose_at(self._time))
+                self._g_m = self._gravity_at(self._time)
                 result = self.physics.step(self._g_m)
                 self._time += h
                 self._elapsed = self._time - self._t_start

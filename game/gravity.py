@@ -59,7 +59,7 @@ def _rotation(M: np.ndarray | pin.SE3, what: str) -> np.ndarray:
         R = M
     else:
         raise GameError(f"{what} must be a 4×4 pose, a 3×3 rotation or a pinocchio SE3, got shape {M.shape}")
-    if not np.all(np.isfinite(R)) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6):
+    if not np.all(np.isfinite(R)) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6:
         raise GameError(f"{what} does not hold a rotation matrix (R·Rᵀ ≠ I or non-finite): {R.tolist()}")
     return R
 

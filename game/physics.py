@@ -21,6 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
+import math
+
 import numpy as np
 import pymunk
 
@@ -84,6 +86,7 @@ class StepResult(NamedTuple):
 
 
 Contact = Literal["hole", "goal"]
+_NOTHING = StepResult(False, False)
 
 
 class BallPhysics:
@@ -234,12 +237,14 @@ class BallPhysics:
         On a fall the ball is put back at the start, at rest, and `fell` is True.
         """
         gx, gy, gz = (float(v) for v in g_m)
-        if not np.isfinite(gx + gy + gz):
+        if not math.isfinite(gx + gy + gz):
             raise GameError(f"gravity must be 3 finite numbers (m/s²), got {tuple(g_m)!r}")
         self._g_xy, self._g_z = (gx, gy), gz
         self.space.step(self.config.dt)
-        p = self.position_m
         fell = arrived = False
+        if not self._touching:
+            return _NOTHING
+        p = self.position_m
         for shape, kind in list(self._touching.items()):
             if kind == "hole":
                 if np.hypot(*(p - self._hole_centres[shape])) < shape.radius:

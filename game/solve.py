@@ -36,6 +36,10 @@ class SolveConfig:
     """Rate at which the ideal tray's pose is updated and sent to the engine (Hz)."""
     time_limit_s: float | None = None
     """Give up after this much simulation time (seconds); None = `time_limit_for(path length)`."""
+    noise_m: float = 0.0
+    """Standard deviation of the noise on the ball position the player sees (metres; 0 = exact)."""
+    seed: int = 0
+    """Seed of that noise."""
 
     def __post_init__(self) -> None:
         if not 0 <= self.lag <= 2:
@@ -46,6 +50,8 @@ class SolveConfig:
             )
         if not self.tray_rate_hz <= 1000:
             raise GameError(f"tray_rate_hz must be ≤ 1000 Hz, got {self.tray_rate_hz!r}")
+        if not 0 <= self.noise_m <= 0.01:
+            raise GameError(f"noise_m must be in [0, 0.01] metres, got {self.noise_m!r}")
         if self.time_limit_s is not None and not self.time_limit_s > 0:
             raise GameError(f"time_limit_s must be > 0 seconds, got {self.time_limit_s!r}")
 
@@ -112,13 +118,22 @@ def solve_level(
     state = engine.state()
     falls_seen = 0
     k = 0
+    rng = np.random.default_rng(config.seed)
+    seen_p, seen_t = None, 0.0
     engine.set_tray_pose(0.0, tilted_pose(Tilt(0.0, 0.0)))
     while state.status != "won" and engine.time < limit:
         if k % per_command == 0:
             if state.falls != falls_seen:
                 falls_seen = state.falls
                 auto.reset()
-            command = np.array(auto.command(state.ball_m, state.ball_v_m))
+            ball_m, ball_v_m = state.ball_m, state.ball_v_m
+            if config.noise_m > 0:
+                # The player sees a noisy position and differentiates it, as a tracker would.
+                ball_m = ball_m + rng.normal(0.0, config.noise_m, 2)
+                if seen_p is not None:
+                    ball_v_m = (ball_m - seen_p) / (engine.time - seen_t)
+                seen_p, seen_t = ball_m, engine.time
+            command = np.array(auto.command(ball_m, ball_v_m))
         tilt += alpha * (command - tilt)
         max_tilt = max(max_tilt, float(np.max(np.abs(tilt))))
         engine.set_tray_pose(engine.time, tilted_pose(Tilt(*tilt)))
