@@ -20,9 +20,11 @@ projector would let the hands pull the object apart).
 
 from __future__ import annotations
 
+import math
 from typing import Literal, NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from servo.errors import ServoError
 from servo.features.cylinder import cylinder_error
@@ -47,6 +49,8 @@ class DualArmCommand(NamedTuple):
     """Task error (6,) of odMo."""
     lam: float
     """The gain λ used (1/s)."""
+    e_slave: np.ndarray | None = None
+    """The slave's grasp error (6,) = pose_error(omMos).e when omMos is given, else None."""
 
 
 def object_twist_transform(wMh: object, hMo: object) -> np.ndarray:
@@ -73,6 +77,8 @@ def master_slave_velocities(
     t: float | None = None,
     e0: float = 0.1,
     e1: float = 0.7,
+    omMos: object | None = None,
+    lambda_slave: float = 1.0,
     check: bool = True,
 ) -> DualArmCommand:
     """(q̇_master, q̇_slave, …) of the master/slave task, eq. (13)-(16) of [Claudio16].
@@ -83,6 +89,16 @@ def master_slave_velocities(
     q_*/limits_*: each arm's joint positions and limits for its joint-limit avoidance;
     continuity/t: the master's smooth start; e0 < e1: the master's LPO band.
     `check=False` skips all validation (fast path; arrays must be valid floats).
+
+    omMos (optional, an addition to the paper): the object frame as the slave holds it (wMo_slave
+    on the slave's wrist) seen from the master's, measured (both hands in view) or from the model.
+    It should stay the identity; eq. (16) keeps it only to first order, so an integration or model
+    error makes the hands drift apart. Given omMos, the slave also servoes it to the identity with
+    gain `lambda_slave` (1/s): with e_s, L_s = pose_error(omMos),
+
+        q̇_slave = J_o,slave⁺ · (osVom · v_o - λ_s · L_s⁻¹ e_s),   L_s⁻¹ e_s = (omRosᵀ·omtos, θu)
+
+    (the correction is in the slave's object frame; at omMos = I it is eq. (16) exactly).
     """
     if feature not in ("pose", "cylinder"):
         raise ServoError(f"feature must be 'pose' or 'cylinder', got {feature!r}")
@@ -94,6 +110,10 @@ def master_slave_velocities(
         wJw_slave = shaped_array(wJw_slave, (6, None), "wJw_slave")
         q_master = check_options(wJw_master.shape[1], q_master, limits_master, continuity, t, e0, e1, "_master")
         q_slave = check_options(wJw_slave.shape[1], q_slave, limits_slave, None, None, e0, e1, "_slave")
+        if omMos is not None:
+            omMos = as_homogeneous(omMos, "omMos")
+            if not (math.isfinite(lambda_slave) and lambda_slave > 0):
+                raise ServoError(f"lambda_slave must be finite and > 0 (1/s), got {lambda_slave!r}")
     e, L = (pose_error if feature == "pose" else cylinder_error)(odMo, check=False)
     J_o_master = oVw_master @ wJw_master
     J_o_slave = oVw_slave @ wJw_slave
@@ -102,11 +122,21 @@ def master_slave_velocities(
         check_jacobian_product(J_o_slave, oVw_slave=oVw_slave, wJw_slave=wJw_slave)
     master = _task_velocity(L @ J_o_master, e, gain, q_master, limits_master, None, None, continuity, t, e0, e1)
     v_o = J_o_master @ master.q_dot
+    v_o_slave = v_o
+    e_slave = None
+    if omMos is not None:
+        M = omMos.homogeneous if isinstance(omMos, pin.SE3) else omMos
+        e_slave = pose_error(M, check=False).e
+        R = M[:3, :3]  # omRos
+        correction = np.empty(6)
+        correction[:3] = R.T @ M[:3, 3]
+        correction[3:] = e_slave[3:]  # L_θu⁻¹ θu = θu
+        v_o_slave = pin.SE3(M).actionInverse @ v_o - lambda_slave * correction  # type: ignore[arg-type]
     J_o_slave_pinv = _pinv(J_o_slave)
-    q_dot_slave = J_o_slave_pinv @ v_o
+    q_dot_slave = J_o_slave_pinv @ v_o_slave
     if limits_slave is not None:
         active = _active_joints(q_slave, limits_slave)  # type: ignore[arg-type]
         if active:  # columns of P = I - J⁺J for the joints near their limits
             P_cols = _projector_columns(J_o_slave, J_o_slave_pinv, None, 0.0, 1.0, [a[0] for a in active])
             q_dot_slave = q_dot_slave + _avoidance_from_columns(active, q_dot_slave, P_cols, limits_slave.lambda_tune)
-    return DualArmCommand(master.q_dot, q_dot_slave, v_o, e, master.lam)
+    return DualArmCommand(master.q_dot, q_dot_slave, v_o, e, master.lam, e_slave)

@@ -277,3 +277,47 @@ def test_gaze_feed_forward_keeps_moving_hand_centred(arm_and_head):
     print(f"gaze: max image error {with_ff.max():.2e} with feed-forward, {without_ff.max():.2e} without")
     assert without_ff.max() > 0.01  # the hand's motion does drag the point off centre
     assert with_ff.max() < 0.05 * without_ff.max()
+
+
+def dual_arm_run(chain, q, *, steps, correct, slip=None):
+    """Master/slave on the tray; returns the max hand-to-hand drift (mm) and the final omMos error."""
+    tMhl, _ = hand(chain, q, "left")
+    tMhr, _ = hand(chain, q, "right")
+    tMo = pin.SE3.Interpolate(tMhl, tMhr, 0.5)
+    hlMo, hrMo = tMhl.inverse() * tMo, tMhr.inverse() * tMo
+    oVw_l, oVw_r = object_twist_transform(WMH, hlMo), object_twist_transform(WMH, hrMo)
+    tMod = tMo * pin.SE3(pin.exp3(np.array([0.1, -0.15, 0.2])), np.array([0.04, -0.03, 0.05]))
+    hlMhr_0 = tMhl.inverse() * tMhr
+    if slip is not None:
+        q = q + slip  # the slave's grasp slipped after calibration
+    drift_mm, e_slave = 0.0, None
+    for _ in range(steps):
+        tMhl, wJw_l = hand(chain, q, "left")
+        tMhr, wJw_r = hand(chain, q, "right")
+        omMos = (tMhl * hlMo).inverse() * (tMhr * hrMo)
+        cmd = master_slave_velocities(
+            tMod.inverse() * tMhl * hlMo, oVw_l, wJw_l, oVw_r, wJw_r, ConstantGain(1.0),
+            omMos=omMos if correct else None, lambda_slave=2.0,
+        )
+        e_slave = pin.log6(omMos).vector
+        drift_mm = max(drift_mm, 1e3 * np.linalg.norm((hlMhr_0.inverse() * tMhl.inverse() * tMhr).translation))
+        q = q + DT * np.concatenate([cmd.q_dot_master, cmd.q_dot_slave])
+    return drift_mm, e_slave
+
+
+Q_TRAY = np.concatenate([[-0.26, 0.88, -1.48, -1.89, -0.09, -0.22, 0.52], np.multiply([-0.26, 0.88, -1.48, -1.89, -0.09, -0.22, 0.52], MIRROR)])
+
+
+def test_dual_arm_grasp_correction_reduces_drift(two_arms):
+    drift_open, _ = dual_arm_run(two_arms, Q_TRAY, steps=500, correct=False)
+    drift_closed, _ = dual_arm_run(two_arms, Q_TRAY, steps=500, correct=True)
+    print(f"dual-arm drift: {drift_open:.3f} mm (eq. 16), {drift_closed:.4f} mm (with the grasp correction)")
+    assert drift_closed < 0.5 * drift_open
+
+
+def test_dual_arm_grasp_correction_recovers_a_slipped_grasp(two_arms):
+    slip = np.r_[np.zeros(7), 0.02, -0.02, 0.02, 0.0, 0.02, 0.0, 0.0]  # ~1 cm off
+    _, e_open = dual_arm_run(two_arms, Q_TRAY, steps=300, correct=False, slip=slip)
+    _, e_closed = dual_arm_run(two_arms, Q_TRAY, steps=300, correct=True, slip=slip)
+    assert np.linalg.norm(e_open[:3]) > 5e-3  # eq. (16) alone keeps the slip
+    assert np.linalg.norm(e_closed) < 1e-4  # the correction removes it (exp(-2·3 s) ≈ 0.25 %)
