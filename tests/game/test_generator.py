@@ -1,0 +1,54 @@
+import pytest
+
+from game.errors import GameError
+from game.generator import generate_level, level_to_toml
+from game.level import distances_to_goal, parse_level
+
+
+def test_same_seed_gives_the_same_level_and_another_seed_another():
+    a = generate_level(5, rows=4, cols=6, loops=2, holes=3)
+    assert generate_level(5, rows=4, cols=6, loops=2, holes=3) == a
+    assert generate_level(6, rows=4, cols=6, loops=2, holes=3).grid != a.grid
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_generated_level_is_solvable_and_round_trips_through_toml(seed):
+    spec = generate_level(seed, rows=2 + seed % 4, cols=3 + seed % 5, loops=seed % 3, holes=seed % 5)
+    assert spec.start in distances_to_goal(spec)
+    again = parse_level(level_to_toml(spec))
+    assert (again.grid, again.cell, again.ball_radius, again.name) == (spec.grid, spec.cell, spec.ball_radius, spec.name)
+
+
+def test_generated_level_has_the_requested_size_and_holes():
+    spec = generate_level(1, rows=5, cols=7, loops=3, holes=6)
+    assert (spec.rows, spec.cols) == (11, 15)
+    assert len(spec.holes) == 6
+    assert spec.start == (1, 1) and len(spec.goals) == 1
+
+
+def test_loops_open_extra_passages():
+    """A perfect maze of n rooms has n − 1 passages; each loop adds one."""
+
+    def passages(spec):
+        return sum(
+            spec.grid[r][c] != "#"
+            for r in range(1, spec.rows - 1)
+            for c in range(1, spec.cols - 1)
+            if (r % 2) != (c % 2)
+        )
+
+    assert passages(generate_level(3, rows=4, cols=5, loops=0, holes=0)) == 4 * 5 - 1
+    assert passages(generate_level(3, rows=4, cols=5, loops=3, holes=0)) == 4 * 5 - 1 + 3
+
+
+def test_generated_holes_never_block_the_goal():
+    for seed in range(30):
+        spec = generate_level(seed, rows=3, cols=3, loops=0, holes=20)  # asks for more than can fit
+        assert spec.start in distances_to_goal(spec)
+
+
+def test_generator_refuses_bad_sizes():
+    with pytest.raises(GameError, match="rows"):
+        generate_level(0, rows=0, cols=4)
+    with pytest.raises(GameError, match="holes"):
+        generate_level(0, rows=3, cols=4, holes=-1)
