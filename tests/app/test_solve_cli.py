@@ -1,0 +1,66 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def _solve(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", "solve", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_game_only_solve_of_a_shipped_level_prints_the_figures_as_json():
+    proc = _solve("--maze", "first_steps", "--game-only", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["solved"] is True
+    assert {"solved", "sim_time_s", "wall_time_s", "falls"} <= set(out)
+    assert 0 < out["sim_time_s"] < out["time_limit_s"] and out["falls"] >= 0
+
+
+def test_game_only_solve_of_a_generated_level(tmp_path):
+    proc = _solve("--seed", "3", "--rows", "3", "--cols", "4", "--game-only", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["solved"] is True
+
+
+def test_game_only_solve_of_a_level_file_path(tmp_path):
+    level = tmp_path / "tiny.toml"
+    level.write_text('cell = 0.02\ngrid = """\n#####\n#S.G#\n#####\n"""\n')
+    proc = _solve("--maze", str(level), "--game-only", "--json")
+    assert proc.returncode == 0 and json.loads(proc.stdout)["solved"]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('grid = """\n####\n#S.#\n####\n"""\n', "bad.toml:1: no goal"),
+        ('grid = """\n#####\n#S.G#\n####\n"""\n', "bad.toml:4: ragged grid"),
+        ('grid = """\n#####\n#SxG#\n#####\n"""\n', "bad.toml:3: unknown symbol 'x'"),
+    ],
+)
+def test_bad_level_file_exits_with_a_one_line_message_and_no_traceback(tmp_path, text, message):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    proc = _solve("--maze", str(bad), "--game-only")
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_missing_level_lists_the_shipped_levels():
+    proc = _solve("--maze", "nosuch", "--game-only")
+    assert proc.returncode == 2 and "01_first_steps" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_solve_without_game_only_says_the_robot_run_is_not_available_yet():
+    proc = _solve("--maze", "first_steps")
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "romeo-maze solve: error: the robot run is not available yet; use --game-only"
+
+
+def test_a_bad_option_value_is_a_usage_error():
+    proc = _solve("--maze", "first_steps", "--game-only", "--lag", "-1")
+    assert proc.returncode == 2 and "lag" in proc.stderr and "Traceback" not in proc.stderr
