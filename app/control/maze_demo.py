@@ -83,12 +83,21 @@ class MazeDemoConfig:
     """The master arm."""
     rho: float = 0.1
     """Joint-limit avoidance ρ (fraction of each joint's range where it starts)."""
+    speed_fraction: float = 0.5
+    """Commands are scaled into this fraction of each joint's velocity limit (0, 1]."""
+    acceleration_limit: float = 4.0
+    """Largest change of a joint velocity command per second (rad/s²); the whole command vector is
+    scaled alike, so the master/slave coupling is kept. Stopping (target lost) is immediate."""
 
     def __post_init__(self) -> None:
         if self.scheme not in ("master_slave", "independent"):
             raise ValueError(f"scheme must be 'master_slave' or 'independent', got {self.scheme!r}")
         if self.master not in SIDES:
             raise ValueError(f"master must be 'left' or 'right', got {self.master!r}")
+        if not 0.0 < self.speed_fraction <= 1.0:
+            raise ValueError(f"speed_fraction must be in (0, 1], got {self.speed_fraction!r}")
+        if not self.acceleration_limit > 0:
+            raise ValueError(f"acceleration_limit must be > 0 rad/s², got {self.acceleration_limit!r}")
         if not 0.01 <= self.tilt_limit <= 0.5:
             raise ValueError(f"tilt_limit must be in [0.01, 0.5] rad, got {self.tilt_limit!r}")
 
@@ -160,7 +169,9 @@ class MazeDemo:
         self._limits = {side: JointLimits(q_min=model.q_min(ARM[side]), q_max=model.q_max(ARM[side]), rho=self.config.rho)
                         for side in SIDES}
         self._gaze_limits = JointLimits(q_min=model.q_min(GAZE), q_max=model.q_max(GAZE), rho=self.config.rho)
-        self.v_max = np.concatenate([model.v_max(ARM["left"]), model.v_max(ARM["right"]), model.v_max(GAZE)])
+        self.v_max = self.config.speed_fraction * np.concatenate(
+            [model.v_max(ARM["left"]), model.v_max(ARM["right"]), model.v_max(GAZE)])
+        self._q_dot_prev = np.zeros(len(self.names))
         self.player_config = PlayerConfig(tilt_limit=self.config.tilt_limit) if player is None else player
         self.load_level(level)
         self.mode: Mode = "auto"
@@ -221,7 +232,25 @@ class MazeDemo:
 
     # --- one frame ---------------------------------------------------------------------------
     def step(self, frame: Frame, joints: JointState) -> ControlOutput:
-        """One control iteration: image + encoders → vision → features → laws → joint velocities."""
+        """One control iteration: image + encoders → vision → features → laws → joint velocities.
+
+        The command is scaled into the velocity limits and its change per frame into the
+        acceleration limit (the whole vector alike); a lost target stops the arms at once.
+        """
+        out = self._step(frame, joints)
+        q_dot = out.q_dot.copy()
+        stop_arms = out.phase == "lost" or self.failed is not None or out.phase == "done"
+        if stop_arms:
+            q_dot[:14] = 0.0  # the arms stop at once
+        limited = slice(14, None) if stop_arms else slice(None)
+        delta = q_dot[limited] - self._q_dot_prev[limited]
+        ratio = float(np.max(np.abs(delta))) / (self.config.acceleration_limit * max(self._dt, 1e-3))
+        if ratio > 1.0:
+            q_dot[limited] = self._q_dot_prev[limited] + delta / ratio
+        self._q_dot_prev = q_dot
+        return out._replace(q_dot=q_dot)
+
+    def _step(self, frame: Frame, joints: JointState) -> ControlOutput:
         self._dt = 1.0 / 15.0 if self._last_stamp is None else max(frame.stamp - self._last_stamp, 0.0)
         self._last_stamp = self.stamp = frame.stamp
         q = self._configuration(joints)
