@@ -11,7 +11,7 @@ its 6×6 twist transformation, aJb a Jacobian of b expressed in a.
 
 A PBVS loop on one arm (hdMh from vision, wJw from the model)::
 
-    from servo import AdaptiveGain, ContinuityTerm, JointLimits, arm_velocity, twist_transform
+    from servo import AdaptiveGain, ContinuityTerm, JointLimits, arm_velocity, inverse, twist_transform
     gain, start = AdaptiveGain(4.0, 0.4, 30.0), ContinuityTerm(mu=4.0)
     hVw = twist_transform(inverse(wMh))                     # constant: the hand target on the wrist
     limits = JointLimits(q_min=q_min, q_max=q_max)

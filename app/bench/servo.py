@@ -3,10 +3,11 @@
 Two closed loops on Romeo's kinematic model (`app.robot.model.RomeoModel`), "vision" taken from
 a second `pin.Data` outside the timed region, each iteration timed with `time.perf_counter_ns`:
 
-(a) one arm: kinematics + wrist Jacobian wJw (`forward`, `frame_jacobian`) + PBVS of the hand
+(a) one arm: wrist Jacobian wJw (`pin.computeFrameJacobian`, LOCAL) + PBVS of the hand
     (eq. 9) + adaptive gain + continuity + large projection operator + joint-limit avoidance;
     the target asks LWristPitch to go past its avoidance band, so the secondary task works;
-(b) the maze iteration: kinematics + both wrist Jacobians + the eye's Jacobian, the dual-arm
+(b) the maze iteration: kinematics + both wrist Jacobians + the eye's Jacobian (`RomeoModel.forward`
+    and three `frame_jacobian`, as `app.control` does), the dual-arm
     master/slave task on the tray (eq. 13-16, LPO + joint limits on both arms), and the gaze
     IBVS on the tray centre with the feed-forward of the tray's motion (eq. 17-18, LPO +
     joint limits on the gaze chain).
@@ -66,14 +67,15 @@ def _one_arm(model: RomeoModel, n: int, check: bool) -> tuple[list[int], list[in
     # the target asks for the wrist beyond the band: the avoidance works the whole run
     model.forward(vision, model.q_from_dict({"LShoulderPitch": 0.5, "LElbowYaw": -1.0, "LWristPitch": -0.95}, q))
     tMhd = model.tMf(vision, wrist) * WMH
+    pin_model, wrist_id = model.model, model.frame_id(wrist)
     full, law, active = [], [], 0
     for k in range(n):
         model.forward(vision, q)  # vision: the hand target seen from its desired pose
         hdMh = (tMhd.inverse() * model.tMf(vision, wrist) * WMH).homogeneous
         q_arm = q[cols]
         t0 = time.perf_counter_ns()
-        model.forward(data, q)
-        wJw = model.frame_jacobian(data, wrist, LEFT_ARM)
+        # one arm needs one Jacobian: pinocchio's single call (kinematics of the wrist's support)
+        wJw = pin.computeFrameJacobian(pin_model, data, q, wrist_id, pin.LOCAL)[:, cols]
         t1 = time.perf_counter_ns()
         cmd = arm_velocity(hdMh, hVw, wJw, gain, q=q_arm, limits=limits, continuity=continuity, t=k * DT, check=check)
         t2 = time.perf_counter_ns()
