@@ -145,13 +145,8 @@ def twist_transform(aMb: object) -> np.ndarray:
 
 
 def inverse(aMb: object) -> np.ndarray:
-    """bMa (4, 4), the inverse of the rigid transform aMb: [[aRbᵀ, -aRbᵀ atb], [0, 1]]."""
-    M = as_homogeneous(aMb, "aMb")
-    out = np.eye(4)
-    R_T = M[:3, :3].T
-    out[:3, :3] = R_T
-    out[:3, 3] = -R_T @ M[:3, 3]
-    return out
+    """bMa (4, 4), the inverse of the rigid transform aMb: [[aRbᵀ, -aRbᵀ atb], [0, 1]] (pinocchio)."""
+    return as_se3(aMb, "aMb").inverse().homogeneous
 
 
 def exp6(v: object) -> np.ndarray:

@@ -141,3 +141,16 @@ def test_point_interaction_refuses_non_positive_or_non_finite_depth(Z):
 def test_point_interaction_refuses_non_finite_point():
     with pytest.raises(ServoError, match="finite"):
         point_interaction(np.nan, 0.1, 1.0)
+
+
+def test_geometry_inverse_and_twist_transform_follow_pinocchio(rng):
+    from servo import inverse, twist_transform
+
+    aMb = random_pose(rng)
+    np.testing.assert_allclose(inverse(aMb) @ aMb, np.eye(4), atol=1e-12)
+    aVb = twist_transform(aMb)
+    R, t = aMb[:3, :3], aMb[:3, 3]
+    np.testing.assert_allclose(aVb[:3, :3], R)
+    np.testing.assert_allclose(aVb[:3, 3:], pin.skew(t) @ R)
+    np.testing.assert_allclose(aVb[3:, :3], 0.0)
+    np.testing.assert_allclose(aVb[3:, 3:], R)
