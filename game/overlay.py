@@ -73,16 +73,14 @@ def wall_boxes(level: LevelSpec) -> list[tuple[float, float, float, float]]:
     return boxes
 
 
-def _fill(image: np.ndarray, uv: np.ndarray, color, alpha: float = 1.0) -> None:
+def _fill(image: np.ndarray, uv: np.ndarray, color, edge=None) -> None:
+    """Fill the polygon uv (N, 2) pixels (skipped if any vertex is behind the camera: NaN)."""
     if not np.all(np.isfinite(uv)):
         return
     pts = np.clip(np.round(uv * (1 << _SHIFT)), -(2**28), 2**28).astype(np.int32).reshape(-1, 1, 2)
-    if alpha >= 1.0:
-        cv2.fillPoly(image, [pts], color, lineType=cv2.LINE_AA, shift=_SHIFT)
-        return
-    layer = image.copy()
-    cv2.fillPoly(layer, [pts], color, lineType=cv2.LINE_AA, shift=_SHIFT)
-    cv2.addWeighted(layer, alpha, image, 1.0 - alpha, 0.0, dst=image)
+    cv2.fillPoly(image, [pts], color, lineType=cv2.LINE_AA, shift=_SHIFT)
+    if edge is not None:
+        cv2.polylines(image, [pts], True, edge, 1, cv2.LINE_AA, _SHIFT)
 
 
 def draw_maze(
@@ -116,11 +114,17 @@ def draw_maze(
         return out
     s, h = level.cell, wall_height
 
-    # On the plane: goal cells, then holes.
+    # On the plane: goal cells (one translucent layer), then holes.
+    goals = []
     for cell in sorted(level.goals):
         x, y = cell_to_maze(level, cell)
-        sq = np.array([[x - s / 2, y - s / 2, 0], [x + s / 2, y - s / 2, 0], [x + s / 2, y + s / 2, 0], [x - s / 2, y + s / 2, 0]])
-        _fill(out, maze_to_image(M, intrinsics, sq), GOAL_BGR, alpha=0.55)
+        goals.append([[x - s / 2, y - s / 2, 0], [x + s / 2, y - s / 2, 0], [x + s / 2, y + s / 2, 0], [x - s / 2, y + s / 2, 0]])
+    if goals:
+        layer = out.copy()
+        uv = maze_to_image(M, intrinsics, np.array(goals)).reshape(-1, 4, 2)
+        for quad in uv:
+            _fill(layer, quad, GOAL_BGR)
+        cv2.addWeighted(layer, 0.55, out, 0.45, 0.0, dst=out)
     angles = np.linspace(0, 2 * np.pi, 32, endpoint=False)
     for cell in sorted(level.holes):
         x, y = cell_to_maze(level, cell)
@@ -128,39 +132,57 @@ def draw_maze(
         _fill(out, maze_to_image(M, intrinsics, rim), HOLE_BGR)
 
     # Above the plane: wall faces and the ball, farthest first.
-    items: list[tuple[float, str, object]] = []
-    for x0, y0, x1, y1 in wall_boxes(level):
-        top = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-        faces = [(np.array([[px, py, -h] for px, py in top]), np.array([0.0, 0.0, -1.0]))]
-        for (ax, ay), (bx, by), normal in (
-            ((x0, y0), (x1, y0), (0.0, -1.0)),
-            ((x1, y0), (x1, y1), (1.0, 0.0)),
-            ((x1, y1), (x0, y1), (0.0, 1.0)),
-            ((x0, y1), (x0, y0), (-1.0, 0.0)),
-        ):
-            quad = np.array([[ax, ay, 0.0], [bx, by, 0.0], [bx, by, -h], [ax, ay, -h]])
-            faces.append((quad, np.array([normal[0], normal[1], 0.0])))
-        for quad, normal in faces:
-            centre = quad.mean(axis=0)
-            if normal @ (camera_m - centre) <= 0:
-                continue  # back face
-            items.append((float(np.linalg.norm(camera_m - centre)), "face", (quad, normal)))
+    quads, normals = _wall_faces(level, h)
+    centres = quads.mean(axis=1)
+    to_camera = camera_m - centres
+    visible = np.einsum("ij,ij->i", normals, to_camera) > 0  # back faces culled
+    quads, normals, to_camera = quads[visible], normals[visible], to_camera[visible]
+    uv = maze_to_image(M, intrinsics, quads.reshape(-1, 3)).reshape(-1, 4, 2)
+    dist = np.linalg.norm(to_camera, axis=1)
+    direction = to_camera / dist[:, None]
+    shade = np.where(normals[:, 2] == 0, 0.45 + 0.3 * np.abs(np.einsum("ij,ij->i", normals, direction)), 1.0)
+    items: list[tuple[float, int]] = [(float(d), i) for i, d in enumerate(dist)]
+    centre = None
     if ball_m is not None:
         b = np.asarray(ball_m, dtype=float)
         if b.shape != (2,) or not np.all(np.isfinite(b)):
             raise GameError(f"ball_m must be 2 finite numbers (x, y) in metres, got {ball_m!r}")
         centre = np.array([b[0], b[1], -level.ball_radius])
-        items.append((float(np.linalg.norm(camera_m - centre)), "ball", centre))
+        items.append((float(np.linalg.norm(camera_m - centre)), -1))
     items.sort(key=lambda it: -it[0])
-    to_camera_dir = camera_m / max(np.linalg.norm(camera_m), 1e-9)
-    for _, kind, data in items:
-        if kind == "face":
-            quad, normal = data
-            shade = 0.55 + 0.45 * abs(float(normal @ to_camera_dir)) if normal[2] == 0 else 1.0
-            _fill(out, maze_to_image(M, intrinsics, quad), tuple(float(c) for c in WALL_BGR * shade))
+    for _, i in items:
+        if i >= 0:
+            _fill(out, uv[i], tuple(float(c) for c in WALL_BGR * shade[i]), edge=tuple(float(c) for c in WALL_BGR * 0.4))
         else:
-            _draw_ball(out, M, intrinsics, data, level.ball_radius)
+            _draw_ball(out, M, intrinsics, centre, level.ball_radius)
     return out
+
+
+def _wall_faces(level: LevelSpec, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Wall faces as quads (F, 4, 3) in m with outward normals (F, 3): the tops of the wall runs,
+    and one side face per wall-cell edge that borders a cell which is not a wall."""
+    quads, normals = [], []
+    for x0, y0, x1, y1 in wall_boxes(level):
+        quads.append([[x0, y0, -h], [x1, y0, -h], [x1, y1, -h], [x0, y1, -h]])
+        normals.append([0.0, 0.0, -1.0])
+    s = level.cell
+    for r, row in enumerate(level.grid):
+        for c, sym in enumerate(row):
+            if sym != WALL:
+                continue
+            x, y = cell_to_maze(level, (r, c))
+            xa, xb, ya, yb = x - s / 2, x + s / 2, y - s / 2, y + s / 2
+            for (dr, dc), (ax, ay), (bx, by) in (
+                ((-1, 0), (xa, ya), (xb, ya)),
+                ((0, 1), (xb, ya), (xb, yb)),
+                ((1, 0), (xb, yb), (xa, yb)),
+                ((0, -1), (xa, yb), (xa, ya)),
+            ):
+                if level.symbol((r + dr, c + dc)) == WALL and 0 <= r + dr < level.rows and 0 <= c + dc < level.cols:
+                    continue
+                quads.append([[ax, ay, 0.0], [bx, by, 0.0], [bx, by, -h], [ax, ay, -h]])
+                normals.append([float(dc), float(dr), 0.0])
+    return np.array(quads, dtype=float).reshape(-1, 4, 3), np.array(normals, dtype=float).reshape(-1, 3)
 
 
 def _draw_ball(image: np.ndarray, M: np.ndarray, intrinsics: CameraIntrinsics, centre_m: np.ndarray, r: float) -> None:
