@@ -8,7 +8,8 @@ per-pixel depth Z = (n·t)/(n·K⁻¹[u v 1]ᵀ) from the plane equation), and T
 the small things, in a second DIRECT client that holds visual copies only: the forearms, hands
 and fingers of the full derived URDF (every other link's visuals removed: they can never be seen
 from the eye in these scenes), the hand-target plates, the tray's handles and edges, the box
-faces and the can. The two are merged by depth.
+faces and the can. The two are merged by depth: where TinyRenderer drew something, its depth is
+compared with the depth of the plane painted there, Z = (n·t)/(n·K⁻¹[u v 1]ᵀ).
 
 The camera: the projection matrix is built from the intrinsics (px, py, u0, v0), off-centre
 principal point included, so that a point X_c of the optical frame lands on the pixel
@@ -46,7 +47,12 @@ LIGHT_DIRECTION_t = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
 AMBIENT, DIFFUSE = 0.55, 0.45
 """Lighting: brightness = AMBIENT + DIFFUSE · max(0, n·l) for every surface."""
 SKY_BGR = (200, 190, 180)
+
 """Background colour where no surface is hit (a pale wall)."""
+
+PAINTER_ORDER = ("floor", "table", "person", "tray")
+"""Order the planar layers are painted in, farthest first: in these scenes none of them can hide
+a farther one in this list (the person stands behind the table, above its top)."""
 
 VISIBLE_LINK = {"LElbowYawLink", "LWristRollLink", "LWristYawLink", "l_wrist",
                 "RElbowYawLink", "RWristRollLink", "RWristYawLink", "r_wrist"}
@@ -90,28 +96,35 @@ class PlaneLayer:
 
     name: str
     pyramid: tuple[np.ndarray, ...]
-    """The texture (BGR uint8) and its successive halvings (cv2.pyrDown), finest first."""
+    """The lit texture (BGR uint8) and its successive halvings (cv2.pyrDown), finest first."""
     size_m: tuple[float, float]
     """Extent along x_p (columns) and y_p (rows) (m)."""
 
     @classmethod
-    def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float]) -> PlaneLayer:
-        levels = [np.ascontiguousarray(texture)]
+    def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float], *, normal_t=(0.0, 0.0, -1.0)
+                     ) -> PlaneLayer:
+        """A layer of `texture` (BGR), lit once for a surface whose inward normal z_p is `normal_t` (in t).
+
+        The lighting is baked in (AMBIENT + DIFFUSE·max(0, −z_p·l)): a tilted tray keeps the
+        brightness it has flat (a few grey levels of difference at 0.3 rad).
+        """
+        shade = AMBIENT + DIFFUSE * max(0.0, float(-np.asarray(normal_t) @ LIGHT_DIRECTION_t))
+        levels = [np.ascontiguousarray(cv2.convertScaleAbs(texture, alpha=shade))]
         while min(levels[-1].shape[:2]) > 32:
             levels.append(cv2.pyrDown(levels[-1]))
         return cls(name=name, pyramid=tuple(levels), size_m=size_m)
 
-    def draw(self, cMp: pin.SE3, K: CameraIntrinsics, rays: np.ndarray, image: np.ndarray, zbuf: np.ndarray,
-             light_c: np.ndarray) -> None:
-        """Draw into `image` (H, W, 3) where the plane is nearer than `zbuf` (H, W), updating it."""
+    def draw(self, cMp: pin.SE3, K: CameraIntrinsics, image: np.ndarray) -> bool:
+        """Paint the plane over `image` (H, W, 3), in place. Returns False if it is out of view.
+
+        Painter's order (farthest first) is the caller's job.
+        """
         R, t = cMp.rotation, cMp.translation
         n = R[:, 2]
-        d = float(n @ t)
-        if d <= 1e-6:  # camera behind (or in) the plane: its visible side faces away
-            return
-        # pick the pyramid level: about one texel per pixel at the plane's nearest point in view
-        Z = max(float(t[2]), NEAR)
-        px_per_m = K.px / Z
+        if float(n @ t) <= 1e-6:  # camera behind (or in) the plane: its visible side faces away
+            return False
+        # pick the pyramid level: about one texel per pixel at the plane's centre
+        px_per_m = K.px / max(float(t[2]), NEAR)
         level = 0
         w_px = self.pyramid[0].shape[1]
         while level + 1 < len(self.pyramid) and w_px / 2 >= self.size_m[0] * px_per_m * 1.5:
@@ -122,19 +135,42 @@ class PlaneLayer:
         sx, sy = self.size_m[0] / cols, self.size_m[1] / rows
         S = np.array([[sx, 0.0, 0.5 * sx - self.size_m[0] / 2], [0.0, sy, 0.5 * sy - self.size_m[1] / 2], [0, 0, 1]])
         Hm = K.K @ np.column_stack([R[:, 0], R[:, 1], t]) @ S
-        shade = AMBIENT + DIFFUSE * max(0.0, float(-n @ light_c))
-        warped = cv2.warpPerspective(tex, Hm, (K.width, K.height), flags=cv2.INTER_LINEAR,
-                                     borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
-        inside = cv2.warpPerspective(np.full((rows, cols), 255, np.uint8), Hm, (K.width, K.height),
-                                     flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        denom = rays @ n
+        # region of interest: the projected rectangle's bounding box if it is all in front
+        w2, h2 = self.size_m[0] / 2, self.size_m[1] / 2
+        corners = R @ np.array([[-w2, -h2, 0], [w2, -h2, 0], [w2, h2, 0], [-w2, h2, 0]]).T + t[:, None]
+        if np.all(corners[2] > NEAR):
+            u = K.px * corners[0] / corners[2] + K.u0
+            v = K.py * corners[1] / corners[2] + K.v0
+            x0, x1 = max(0, int(np.floor(u.min()))), min(K.width, int(np.ceil(u.max())) + 1)
+            y0, y1 = max(0, int(np.floor(v.min()))), min(K.height, int(np.ceil(v.max())) + 1)
+            if x0 >= x1 or y0 >= y1:
+                return False
+            shift = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
+            # BORDER_TRANSPARENT: only the pixels that fall inside the texture are written
+            cv2.warpPerspective(tex, shift @ Hm, (x1 - x0, y1 - y0), dst=image[y0:y1, x0:x1], flags=cv2.INTER_LINEAR,
+                                borderMode=cv2.BORDER_TRANSPARENT)
+            return True
+        # part of the plane is behind the camera: keep only the rays that hit it in front
+        warped = cv2.warpPerspective(np.dstack([tex, np.full(tex.shape[:2], 255, np.uint8)]), Hm,
+                                     (K.width, K.height), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+        xs = (np.arange(K.width) - K.u0) / K.px
+        ys = (np.arange(K.height) - K.v0) / K.py
+        mask = (warped[..., 3] > 127) & ((n[0] * xs[None, :] + n[1] * ys[:, None] + n[2]) > 1e-9)
+        np.copyto(image, warped[..., :3], where=mask[..., None])
+        return bool(mask.any())
+
+    def depth_at(self, cMp: pin.SE3, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Depth Z (m) where the rays of normalised coordinates (x, y) (N,) hit the rectangle; inf elsewhere."""
+        R, t = cMp.rotation, cMp.translation
+        n = R[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            depth = d / denom
-        mask = (inside > 0) & (denom > 1e-9) & (depth < zbuf)
-        if not mask.any():
-            return
-        zbuf[mask] = depth[mask]
-        image[mask] = cv2.convertScaleAbs(warped, alpha=shade)[mask]
+            Z = float(n @ t) / (n[0] * x + n[1] * y + n[2])
+        # point in the plane frame: R^T (Z·r − t)
+        P = np.stack([Z * x - t[0], Z * y - t[1], Z - t[2]])
+        px, py = R[:, 0] @ P, R[:, 1] @ P
+        inside = (Z > 0) & (np.abs(px) <= self.size_m[0] / 2) & (np.abs(py) <= self.size_m[1] / 2)
+        return np.where(inside, Z, np.inf)
 
 
 def _quad_shape(client: int, corners: np.ndarray, texture: int | None, rgba=(1, 1, 1, 1)) -> int:
@@ -197,12 +233,13 @@ def _person_texture() -> np.ndarray:
     return cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2BGR)
 
 
-def hull_mesh(path: str) -> Path:
-    """The convex hull of a mesh file, as an .obj in the cache folder (made once, with trimesh).
+def hull_mesh(path: str, *, box: bool = False) -> Path:
+    """The convex hull (or, box=True, the oriented bounding box) of a mesh file, as an .obj in
+    the cache folder (made once, with trimesh).
 
     Romeo's meshes have up to 32 000 triangles; their hulls a few hundred, which TinyRenderer
-    draws an order of magnitude faster. At 0.3–0.5 m from the eye the difference is a few pixels
-    on the fingers' concave sides.
+    draws an order of magnitude faster; the finger phalanges (18 links) become boxes. At
+    0.3–0.5 m from the eye the difference is a few pixels on the fingers' concave sides.
     """
     import hashlib
     import tempfile
@@ -210,14 +247,15 @@ def hull_mesh(path: str) -> Path:
     import trimesh
 
     source = Path(path)
-    digest = hashlib.sha256(f"{source.resolve()}:{source.stat().st_size}".encode()).hexdigest()[:12]
+    digest = hashlib.sha256(f"{source.resolve()}:{source.stat().st_size}:{box}".encode()).hexdigest()[:12]
     folder = Path(tempfile.gettempdir()) / "romeo-maze" / "hulls"
     folder.mkdir(parents=True, exist_ok=True)
     out = folder / f"{source.stem}-{digest}.obj"
     if not out.is_file():
         mesh = trimesh.load(str(source), force="mesh")
         tmp = folder / f".{out.stem}.{id(mesh)}.obj"
-        mesh.convex_hull.export(str(tmp))
+        simple = mesh.bounding_box_oriented if box else mesh.convex_hull
+        simple.export(str(tmp))
         tmp.replace(out)
     return out
 
@@ -232,8 +270,9 @@ def render_urdf_text() -> str:
         if not _is_visible_link(link.get("name")):
             for visual in link.findall("visual"):
                 link.remove(visual)
+        finger = link.get("name")[1:].startswith(("Finger", "Thumb"))
         for mesh in link.iter("mesh"):
-            mesh.set("filename", str(hull_mesh(mesh.get("filename"))))
+            mesh.set("filename", str(hull_mesh(mesh.get("filename"), box=finger)))
     return ET.tostring(robot, encoding="unicode")
 
 
@@ -270,7 +309,6 @@ class SceneRenderer:
         self._textures: dict[str, int] = {}
         self._bodies: dict[str, list[tuple[int, pin.SE3]]] = {}
         self._build_objects(target_kind)
-        self._rays: dict[tuple, np.ndarray] = {}
 
     # ------------------------------------------------------------------ building
     @staticmethod
@@ -317,9 +355,10 @@ class SceneRenderer:
         along_x = pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.zeros(3))
         for side in SIDES:
             self._add("tray", handle, scene.tray_oMhandle(side) * along_x)
-        for sx, sy, hx, hy in ((0, 1, L / 2, 0.0005), (0, -1, L / 2, 0.0005), (1, 0, 0.0005, W / 2), (-1, 0, 0.0005, W / 2)):
-            edge = p.createVisualShape(p.GEOM_BOX, halfExtents=[hx, hy, T / 2], rgbaColor=wood, physicsClientId=c)
-            self._add("tray", edge, pin.SE3(np.eye(3), np.array([sx * L / 2, sy * W / 2, T / 2])))
+        corners = [np.array([-L / 2, -W / 2]), np.array([L / 2, -W / 2]), np.array([L / 2, W / 2]), np.array([-L / 2, W / 2])]
+        for k in range(4):
+            a, b = corners[k], corners[(k + 1) % 4]
+            self._add("tray", self._strip_shape(a, b, T, wood, segments=12), I)
         # box: one textured quad per face
         box = BoxModel(size=scene.BOX_SIZE)
         for face in BOX_FACES:
@@ -342,10 +381,11 @@ class SceneRenderer:
         grain = rng.normal(0.0, 6.0, (128, 128, 1))
         table = np.clip(cv2.resize(table[::4, ::4], (128, 128)) + grain, 0, 255).astype(np.uint8)
         self.layers = {
-            "floor": PlaneLayer.from_texture("floor", _checker(16, 512, (110, 110, 115), (150, 150, 155)), (8.0, 8.0)),
+            "floor": PlaneLayer.from_texture("floor", _checker(12, 384, (110, 110, 115), (150, 150, 155)), (3.0, 3.0)),
             "table": PlaneLayer.from_texture("table", table, scene.TABLE_SIZE),
             "tray": PlaneLayer.from_texture("tray", top, top_size),
-            "person": PlaneLayer.from_texture("person", _person_texture(), (scene.PERSON_SIZE, scene.PERSON_SIZE)),
+            "person": PlaneLayer.from_texture("person", _person_texture(), (scene.PERSON_SIZE, scene.PERSON_SIZE),
+                                              normal_t=(1.0, 0.0, 0.0)),
         }
         down = np.diag([1.0, -1.0, -1.0])  # a horizontal plane seen from above: z into it (down)
         cx, cy = scene.TABLE_CENTRE
@@ -355,10 +395,27 @@ class SceneRenderer:
         z_p = facing / np.linalg.norm(facing)  # into the billboard: away from Romeo
         x_p = np.cross([0.0, 0.0, -1.0], z_p)  # y_p is down
         self.layer_poses = {
-            "floor": pin.SE3(down, np.array([0.0, 0.0, scene.FLOOR_Z])),
+            "floor": pin.SE3(down, np.array([1.5, 0.0, scene.FLOOR_Z])),  # in front of Romeo only
             "table": pin.SE3(table_R, np.array([cx, cy, scene.TABLE_TOP_Z])),
             "person": pin.SE3(np.column_stack([x_p, np.cross(z_p, x_p), z_p]), np.array(scene.PERSON_POSITION)),
         }
+
+    def _strip_shape(self, a: np.ndarray, b: np.ndarray, height: float, rgba, segments: int) -> int:
+        """A vertical strip from (a, 0) to (b, 0) down to z = height (the tray's side), cut into
+        `segments` quads: TinyRenderer scans each triangle's screen bounding box, so a long thin
+        triangle costs as much as a large one."""
+        vertices, indices, normals = [], [], []
+        d = b - a
+        n = np.array([d[1], -d[0], 0.0]) / np.linalg.norm(d)  # outward for a counter-clockwise loop
+        for k in range(segments + 1):
+            xy = a + d * k / segments
+            vertices += [[xy[0], xy[1], 0.0], [xy[0], xy[1], height]]
+            normals += [n.tolist(), n.tolist()]
+        for k in range(segments):
+            i = 2 * k
+            indices += [i, i + 1, i + 3, i, i + 3, i + 2, i, i + 3, i + 1, i, i + 2, i + 3]
+        return p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
+                                   rgbaColor=list(rgba), physicsClientId=self.client)
 
     def _cylinder_shape(self, can: CanModel, n: int) -> int:
         vertices, uvs, normals, indices = [], [], [], []
@@ -375,13 +432,6 @@ class SceneRenderer:
                                    physicsClientId=self.client)
 
     # ------------------------------------------------------------------ rendering
-    def _rays_for(self, K: CameraIntrinsics) -> np.ndarray:
-        key = (K.px, K.py, K.u0, K.v0, K.width, K.height)
-        if key not in self._rays:
-            u, v = np.meshgrid(np.arange(K.width, dtype=float), np.arange(K.height, dtype=float))
-            self._rays[key] = np.stack([(u - K.u0) / K.px, (v - K.v0) / K.py, np.ones_like(u)], axis=-1)
-        return self._rays[key]
-
     def set_state(self, q: dict[str, float], hand_closure: dict[Side, float], poses: dict[str, pin.SE3]) -> None:
         """Pose the copies: joint positions by name, hand closure in [0, 1], tMo of "tray", "box", "can"."""
         c = self.client
@@ -408,7 +458,6 @@ class SceneRenderer:
     def render(self, tMc: pin.SE3, K: CameraIntrinsics) -> np.ndarray:
         """BGR uint8 image (H, W, 3) seen from the optical frame posed at tMc with intrinsics K."""
         c = self.client
-        light_c = tMc.rotation.T @ LIGHT_DIRECTION_t
         _, _, rgba, depth, _ = p.getCameraImage(
             K.width, K.height, gl_view(tMc), gl_projection(K), renderer=p.ER_TINY_RENDERER, shadow=0,
             lightDirection=(LIGHT_DIRECTION_t * 10).tolist(), lightAmbientCoeff=AMBIENT, lightDiffuseCoeff=DIFFUSE,
@@ -417,16 +466,22 @@ class SceneRenderer:
         depth = np.asarray(depth, np.float32).reshape(K.height, K.width)
         image = np.empty((K.height, K.width, 3), np.uint8)
         image[:] = SKY_BGR
-        zbuf = np.full((K.height, K.width), np.inf)
-        rays = self._rays_for(K)
         tMc_inv = tMc.inverse()
-        for name, layer in self.layers.items():
-            layer.draw(tMc_inv * self.layer_poses[name], K, rays, image, zbuf, light_c)
+        drawn = []
+        for name in PAINTER_ORDER:
+            cMp = tMc_inv * self.layer_poses[name]
+            if self.layers[name].draw(cMp, K, image):
+                drawn.append((self.layers[name], cMp))
         hit = depth < 1.0
         if hit.any():
-            z_fg = depth_from_buffer(depth)
-            front = hit & (z_fg < zbuf)
-            image[front] = rgba[front][:, 2::-1]
+            v, u = np.nonzero(hit)
+            z_fg = depth_from_buffer(depth[v, u].astype(float))
+            x, y = (u - K.u0) / K.px, (v - K.v0) / K.py
+            z_plane = np.full(u.shape, np.inf)
+            for layer, cMp in drawn:  # the nearest plane hit along each ray is the one painted last
+                z_plane = np.minimum(z_plane, layer.depth_at(cMp, x, y))
+            front = z_fg < z_plane
+            image[v[front], u[front]] = rgba[v[front], u[front], 2::-1]
         return image
 
     def close(self) -> None:
