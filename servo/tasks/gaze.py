@@ -34,15 +34,24 @@ def gaze_task(x: float, y: float, Z: float, x_d: float, y_d: float, cVe: object,
     (x, y): current normalised image point, Z > 0 its depth (m); (x_d, y_d): desired point;
     cVe (6, 6): camera from the head chain's last frame; eJe (6, n): that frame's Jacobian in itself.
     """
-    if not check:
-        return Task(np.array([x - x_d, y - y_d]), _point_interaction(x, y, Z) @ (cVe @ eJe))  # type: ignore[operator]
-    x, y, Z = _check_point(x, y, Z)
-    x_d, y_d, _ = _check_point(x_d, y_d, 1.0)
-    cVe = shaped_array(cVe, (6, 6), "cVe")
-    eJe = shaped_array(eJe, (6, None), "eJe")
-    J = _point_interaction(x, y, Z) @ (cVe @ eJe)
-    check_jacobian_product(J, cVe=cVe, eJe=eJe)
-    return Task(np.array([x - x_d, y - y_d]), J)
+    e, J, _ = _gaze_task(x, y, Z, x_d, y_d, cVe, eJe, check)
+    return Task(e, J)
+
+
+def _gaze_task(
+    x: float, y: float, Z: float, x_d: float, y_d: float, cVe: object, eJe: object, check: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(e, J, L_x) of `gaze_task`."""
+    if check:
+        x, y, Z = _check_point(x, y, Z)
+        x_d, y_d, _ = _check_point(x_d, y_d, 1.0)
+        cVe = shaped_array(cVe, (6, 6), "cVe")
+        eJe = shaped_array(eJe, (6, None), "eJe")
+    L_x = _point_interaction(x, y, Z)
+    J = (L_x @ cVe) @ eJe  # type: ignore[operator]
+    if check:
+        check_jacobian_product(J, cVe=cVe, eJe=eJe)  # type: ignore[arg-type]
+    return np.array([x - x_d, y - y_d]), J, L_x
 
 
 def target_twist_in_camera(cMh: object, hVw: object, wJw: object, q_dot_arm: object) -> np.ndarray:
@@ -83,12 +92,12 @@ def gaze_velocity(
     (`target_twist_in_camera`), None for a static target; q/limits: joint-limit avoidance of the
     head chain; e0 < e1: the LPO band in normalised image units (typ. 0.05-0.3).
     """
-    e, J = gaze_task(x, y, Z, x_d, y_d, cVe, eJe, check=check)
+    e, J, L_x = _gaze_task(x, y, Z, x_d, y_d, cVe, eJe, check)
     if check:
         q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
     de_dt = None
     if v_target_c is not None:
         if check:
             v_target_c = check_array(v_target_c, (6,), "v_target_c")
-        de_dt = -(_point_interaction(x, y, Z) @ v_target_c)  # type: ignore[operator]
+        de_dt = -(L_x @ v_target_c)  # type: ignore[operator]
     return _task_velocity(J, e, gain, q, limits, None, de_dt, continuity, t, e0, e1)  # type: ignore[arg-type]

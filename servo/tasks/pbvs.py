@@ -12,8 +12,6 @@ with the law and the secondary tasks (`servo.tasks.task.task_velocity`).
 
 from __future__ import annotations
 
-import numpy as np
-
 from servo.features.pbvs import pose_error
 from servo.gain import Gain
 from servo.geometry import as_homogeneous, shaped_array
@@ -64,11 +62,3 @@ def arm_velocity(
         q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
     return _task_velocity(J, e, gain, q, limits, None, None, continuity, t, e0, e1)  # type: ignore[arg-type]
 
-
-def straight_line_twist(hdMh: object) -> np.ndarray:
-    """The twist (v, ω) of h in h (6,) that PBVS asks for at unit gain: v_h = -L⁺e, eq. (10).
-
-    With this (t, θu) feature, v = -hdRhᵀ·hdth: h's origin moves along the straight line to h*'s.
-    """
-    e, L = pose_error(hdMh)
-    return -np.linalg.solve(L, e)
