@@ -30,10 +30,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import pinocchio as pin
 
 from game.errors import GameError
-from game.gravity import Tilt, gravity_in_maze, tilt_rotation, tRm_FLAT
+from game.gravity import Pose, Tilt, as_matrix, gravity_in_maze, tilt_rotation, tRm_FLAT
 from game.level import LevelSpec
 from game.physics import BallPhysics, PhysicsConfig
 
@@ -136,7 +135,7 @@ class GameEngine:
         self._state = self._snapshot()
 
     # --- inputs -------------------------------------------------------------------------------
-    def set_tray_pose(self, stamp: float, tMm: np.ndarray | pin.SE3) -> None:
+    def set_tray_pose(self, stamp: float, tMm: Pose) -> None:
         """Record the tray's maze pose tMm (4×4 or SE3) measured at simulation time `stamp` (s).
 
         Thread-safe. The physics uses, at each step, the pose with the latest stamp ≤ its time
@@ -144,7 +143,7 @@ class GameEngine:
         """
         if not np.isfinite(stamp):
             raise GameError(f"a tray pose's stamp must be finite seconds, got {stamp!r}")
-        M = tMm.homogeneous if isinstance(tMm, pin.SE3) else np.array(tMm, dtype=float)
+        M = as_matrix(tMm)
         g_m = gravity_in_maze(M)  # checks the shape and the rotation
         if M.shape != (4, 4):
             raise GameError(f"tMm must be a 4×4 pose or a pinocchio SE3, got shape {M.shape}")

@@ -19,10 +19,9 @@ rolls it toward −x (Romeo's left). For small angles the ball's acceleration is
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from game.errors import GameError
 
@@ -49,10 +48,17 @@ class Tilt(NamedTuple):
     """Rotation about the maze's y axis (radians)."""
 
 
-def _rotation(M: np.ndarray | pin.SE3, what: str) -> np.ndarray:
-    if isinstance(M, pin.SE3):
-        return M.rotation
-    M = np.asarray(M, dtype=float)
+Pose = Any
+"""A pose: a 4×4 homogeneous array, or an object with `.homogeneous` (a pinocchio `SE3`)."""
+
+
+def as_matrix(M: Pose) -> np.ndarray:
+    """The array of a pose given as an array or as a pinocchio SE3 (anything with `.homogeneous`)."""
+    return np.array(M.homogeneous if hasattr(M, "homogeneous") else M, dtype=float)
+
+
+def _rotation(M: Pose, what: str) -> np.ndarray:
+    M = as_matrix(M)
     if M.shape == (4, 4):
         R = M[:3, :3]
     elif M.shape == (3, 3):
@@ -64,7 +70,7 @@ def _rotation(M: np.ndarray | pin.SE3, what: str) -> np.ndarray:
     return R
 
 
-def gravity_in_maze(tMm: np.ndarray | pin.SE3, g_t: np.ndarray = G_T) -> np.ndarray:
+def gravity_in_maze(tMm: Pose, g_t: np.ndarray = G_T) -> np.ndarray:
     """g_m (3,) = tRmᵀ · g_t: gravity in the maze frame m (m/s²) for the maze pose tMm in the torso.
 
     tMm: 4×4 pose, 3×3 rotation or pinocchio SE3 (only the rotation matters).
@@ -79,12 +85,15 @@ def tilt_rotation(tilt: Tilt | tuple[float, float]) -> np.ndarray:
     """mRm* (3, 3) = Rx(about_x)·Ry(about_y): the tilted maze frame m* in the flat one m.
 
     For the robot, the tray's desired pose is o* with oRo* = mRm* (oMm is a translation-free
-    identity by default), e.g. `tMod = tMo @ pin.SE3(tilt_rotation(tilt), zeros)`.
+    identity by default), e.g. `tMod = tMo · [tilt_rotation(tilt) | 0]`.
     """
     a, b = (float(v) for v in tilt)
     if not (np.isfinite(a) and np.isfinite(b)):
         raise GameError(f"a tilt must be two finite angles in radians, got {tuple(tilt)!r}")
-    return pin.rpy.rpyToMatrix(a, 0.0, 0.0) @ pin.rpy.rpyToMatrix(0.0, b, 0.0)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    Ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
+    return Rx @ Ry
 
 
 def gravity_from_tilt(tilt: Tilt | tuple[float, float], g: float = G) -> np.ndarray:

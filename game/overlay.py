@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import pinocchio as pin
 
 from game.errors import GameError
+from game.gravity import Pose, as_matrix
 from game.level import WALL, LevelSpec, cell_to_maze
 from servo.camera import CameraIntrinsics
 
@@ -32,8 +32,8 @@ BALL_BGR = np.array([170.0, 170.0, 180.0])
 _SHIFT = 4  # sub-pixel bits for cv2 drawing
 
 
-def _pose(cMm: np.ndarray | pin.SE3) -> np.ndarray:
-    M = cMm.homogeneous if isinstance(cMm, pin.SE3) else np.asarray(cMm, dtype=float)
+def _pose(cMm: Pose) -> np.ndarray:
+    M = as_matrix(cMm)
     if M.shape != (4, 4) or not np.all(np.isfinite(M)):
         raise GameError(f"cMm must be a finite 4×4 pose or a pinocchio SE3, got shape {M.shape}")
     if not np.allclose(M[:3, :3] @ M[:3, :3].T, np.eye(3), atol=1e-6):
@@ -41,7 +41,7 @@ def _pose(cMm: np.ndarray | pin.SE3) -> np.ndarray:
     return M
 
 
-def maze_to_image(cMm: np.ndarray | pin.SE3, intrinsics: CameraIntrinsics, X_m: np.ndarray) -> np.ndarray:
+def maze_to_image(cMm: Pose, intrinsics: CameraIntrinsics, X_m: np.ndarray) -> np.ndarray:
     """Pixels (N, 2) of points X_m (N, 3) of the maze frame m, by cv2.projectPoints (no distortion).
 
     Points behind the camera get NaN.
@@ -85,7 +85,7 @@ def _fill(image: np.ndarray, uv: np.ndarray, color, edge=None) -> None:
 
 def draw_maze(
     image: np.ndarray,
-    cMm: np.ndarray | pin.SE3,
+    cMm: Pose,
     intrinsics: CameraIntrinsics,
     level: LevelSpec,
     ball_m: np.ndarray | None = None,
