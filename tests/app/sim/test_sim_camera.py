@@ -57,3 +57,29 @@ def test_two_runs_with_the_same_seed_give_identical_images():
         finally:
             sim.shutdown()
     assert np.array_equal(images[0], images[1])
+
+
+def test_links_without_visuals_in_the_render_copy_are_never_seen_from_the_holding_posture(maze_sim):
+    """Render every link of the full URDF, label pixels by link, and check only kept links show."""
+    import pybullet as p
+
+    from app.robot.sim import render
+
+    full = render.SceneRenderer(full_robot=True)
+    try:
+        full.set_state(maze_sim.truth().q(), {"left": 1.0, "right": 1.0},
+                       {n: maze_sim.truth().tMo(n) for n in ("tray", "box", "can")})
+        K = maze_sim._true_intrinsics["left_eye"]
+        tMc = maze_sim.truth().tMc()
+        _, _, _, _, seg = p.getCameraImage(K.width, K.height, render.gl_view(tMc), render.gl_projection(K),
+                                           renderer=p.ER_TINY_RENDERER,
+                                           flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+                                           physicsClientId=full.client)
+        seg = np.asarray(seg).reshape(K.height, K.width)
+        robot_pixels = seg[(seg >= 0) & ((seg & ((1 << 24) - 1)) == full.robot)]
+        links = {int(v >> 24) - 1 for v in robot_pixels}
+        names = {n for n, j in full.link_index.items() if j in links}
+    finally:
+        full.close()
+    hidden = {n for n in names if not render._is_visible_link(n)}
+    assert names and not hidden, hidden
