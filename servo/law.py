@@ -53,6 +53,12 @@ def _pinv(J: np.ndarray, threshold: float = SV_THRESHOLD) -> np.ndarray:
     k, n = J.shape
     wide = k <= n
     A = J @ J.T if wide else J.T @ J
+    if k == 2 and wide:  # an image point: JJᵀ is 2×2, in closed form
+        a, b, _, c = A.ravel().tolist()
+        det = a * c - b * b
+        mean, radius = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+        if det > 0.0 and mean - radius >= _EIG_CONDITION * (mean + radius):
+            return J.T @ np.array([[c / det, -b / det], [-b / det, a / det]])
     wl = _eigvalsh(A).tolist()  # ascending σ_i²
     w_max = wl[-1]
     if not w_max > 0.0:

@@ -19,6 +19,7 @@ Jacobian on this machine). Targets: (a) ≤ 40 µs, (b) ≤ 120 µs.
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 
@@ -160,6 +161,7 @@ def run(quick: bool = False) -> dict:
         "one_arm_joint_limit_active_fraction": round(a_active / n, 3),
         "dual_arm_drift_mm": round(drift_mm, 3),
         "iterations": n,
+        "load_average_1min": round(os.getloadavg()[0], 2),  # other processes on the machine slow it
         "target_one_arm_us": 40.0,
         "target_maze_iteration_us": 120.0,
     }

@@ -126,3 +126,10 @@ def test_control_law_refuses_bad_shapes_and_non_finite_values(J, e, message):
 def test_control_law_with_continuity_needs_time():
     with pytest.raises(ServoError, match="time"):
         control_law(np.eye(2), np.ones(2), ConstantGain(1.0), continuity=ContinuityTerm())
+
+
+@pytest.mark.parametrize("s", [[1.5, 0.3], [1.0, 1.0], [2.0, 1e-3], [2.0, 1e-5], [2.0, 1e-9], [1.0, 0.0]])
+def test_pseudo_inverse_of_two_row_jacobian_equals_numpy_pinv(rng, s):
+    J = matrix_with_singular_values(rng, 2, 6, s)
+    expected = np.linalg.pinv(J, rcond=1e-6)
+    np.testing.assert_allclose(pseudo_inverse(J), expected, atol=1e-8 * np.abs(expected).max() + 1e-12)
