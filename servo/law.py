@@ -1,6 +1,6 @@
 """The control law q̇ = -λ J⁺ e, its pseudo-inverse, and the continuity term that starts it smoothly.
 
-Eq. (1)-(2) of [Claudio16], [Chaumette06] eq. (3): for a task of error e (k,) and Jacobian J
+The classical law of [Chaumette06] (eq. 3), used by every task of [Claudio16]: for a task of error e (k,) and Jacobian J
 (k, n), ė = J q̇ + ∂e/∂t, the law imposing ė = -λ e is
 
     q̇ = -λ(‖J⁺e‖∞) · J⁺ e  -  J⁺ ∂e/∂t  [+ λ · J⁺e(0) · exp(-μ (t - t0))]
@@ -37,8 +37,10 @@ _EIG_CONDITION = 1e-8
 def pseudo_inverse(J: object, *, threshold: float = SV_THRESHOLD) -> np.ndarray:
     """J⁺ (n, k) of J (k, n): the Moore-Penrose pseudo-inverse, singular values σ_i < threshold·σ_max dropped.
 
-    Equal to `np.linalg.pinv(J, rcond=threshold)`, about twice as fast for the small matrices of
-    visual servoing (eigen-decomposition of J Jᵀ when well conditioned, SVD otherwise).
+    Equal to `np.linalg.pinv(J, rcond=threshold)` (to 1e-8 relative), 3-4× faster for the small
+    matrices of visual servoing: Jᵀ(JJᵀ)⁻¹ when J has full row rank and is well conditioned (the
+    eigenvalues of JJᵀ decide), Jᵀ U diag(1/λ_i) Uᵀ over the kept eigenvalues when it is rank
+    deficient, the SVD of J when it is ill conditioned.
     """
     J = check_array(J, (None, None), "J")
     if J.size == 0:
@@ -180,7 +182,7 @@ def control_law(
     continuity: ContinuityTerm | None = None,
     t: float | None = None,
 ) -> np.ndarray:
-    """q̇ (n,) = -λ(‖J⁺e‖∞)·J⁺e - J⁺·∂e/∂t [+ λ·J⁺e(0)·exp(-μ(t - t0))], eq. (2) of [Claudio16].
+    """q̇ (n,) = -λ(‖J⁺e‖∞)·J⁺e - J⁺·∂e/∂t [+ λ·J⁺e(0)·exp(-μ(t - t0))], [Chaumette06] eq. (3).
 
     J: task Jacobian (k, n), ė = J q̇ + ∂e/∂t; e: task error (k,); gain: λ(x) (`servo.gain`);
     de_dt: optional ∂e/∂t (k,), the error's rate due to a known motion of the target
