@@ -92,7 +92,7 @@ def _identity(n: int) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class JointLimits:
-    """Joint limits and the thresholds of `joint_limit_avoidance`, [Marey10] (IROS) eq. (21)-(26).
+    """Joint limits and the thresholds of `joint_limit_avoidance` ([Marey10], IROS; ViSP ≥ 3.6).
 
     With Δ = q_max - q_min, joint i is watched past q_l0 (q_min + ρΔ, q_max - ρΔ) and pushed
     back at full strength past q_l1 = q_l0 ∓ ρ·ρ1·Δ.
