@@ -39,8 +39,9 @@ from servo.vision.render import look_at
 from servo.vision.targets import BOX_FACES, ArucoTarget
 
 EYE = CameraIntrinsics(px=342.643, py=342.729, u0=167.266, v0=122.068, width=320, height=240)
-TARGET_t = np.array([0.45, 0.10, 0.05])
-"""Where the benchmarked object is put, in the torso frame (m): in front of Romeo, in the air."""
+TARGET_t = np.array([0.50, 0.0, 0.30])
+"""Where the benchmarked object is put, in the torso frame (m): in front of Romeo, in the air above
+his hands (the hand targets stay where the zero posture puts them)."""
 AWAY = pin.SE3(np.eye(3), np.array([0.0, 0.0, -40.0]))
 """Where the other objects are put: far out of view."""
 

@@ -98,7 +98,7 @@ class ModelTracker:
         ref_sift = cv2.SIFT_create(nfeatures=400, contrastThreshold=0.02)
         pts, descs = [], []
         for s in surfaces:
-            for k in (1, 2, 3):
+            for k in (0, 1, 2):
                 lvl = s.pyramid[min(k, len(s.pyramid) - 1)]
                 for sx, sy in _SIMULATED_TILTS:  # foreshortened views (ASIFT-like)
                     view = lvl if (sx, sy) == (1.0, 1.0) else cv2.resize(lvl, None, fx=sx, fy=sy,
@@ -109,7 +109,8 @@ class ModelTracker:
                     if d is None:
                         continue
                     # level pixel → full texture pixel (cv2.pyrDown: level pixel i sits on full pixel 2^k·i)
-                    uv = np.array([kp.pt for kp in kps]) / [sx, sy] * 2 ** min(k, len(s.pyramid) - 1)
+                    # cv2.resize maps pixel centres (x_view = (x + ½)·s − ½); level → full: × 2^k
+                    uv = ((np.array([kp.pt for kp in kps]) + 0.5) / [sx, sy] - 0.5) * 2 ** min(k, len(s.pyramid) - 1)
                     pts.append(_uv_to_o(s, uv, s.pyramid[0].shape[:2]))
                     descs.append(d)
         if not descs:

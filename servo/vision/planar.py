@@ -1,6 +1,7 @@
 """The tray picture: detection by keypoints + robust homography, drift-free template tracking, 6-D pose.
 
-Detection (no track): SIFT keypoints of the image matched (ratio test) to keypoints of the
+Detection (no track): SIFT keypoints of the image (first at half resolution, 4× cheaper, then at
+full resolution if that fails) matched (ratio test) to keypoints of the
 reference texture, precomputed once at two scales near the imaged one and in foreshortened
 (affine-simulated, as in ASIFT) versions of it; a homography by
 `cv2.findHomography(..., cv2.USAC_MAGSAC)`; it must have ≥ `min_inliers` inliers, map the
@@ -23,6 +24,8 @@ is lost when there are fewer than `min_inliers` inliers or quality < `min_qualit
 
 from __future__ import annotations
 
+from typing import Literal
+
 import cv2
 import numpy as np
 import pinocchio as pin
@@ -37,6 +40,24 @@ from servo.vision.targets import PlanarPicture
 #: the usual view from Romeo's eye), tilted about y.
 _SIMULATED_TILTS = ((1.0, 1.0), (1.0, 0.6), (1.0, 0.4), (0.6, 1.0))
 _LK = dict(winSize=(15, 15), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+
+
+Features = Literal["sift", "orb"]
+
+
+def _feature_detectors(features: Features):
+    """(image detector, reference detector) of that kind."""
+    if features == "orb":
+        kw = dict(scaleFactor=1.2, nlevels=6, edgeThreshold=15, patchSize=15, fastThreshold=10)
+        return cv2.ORB_create(nfeatures=700, **kw), cv2.ORB_create(nfeatures=2500, **kw)
+    return (cv2.SIFT_create(nfeatures=600, contrastThreshold=0.03),
+            cv2.SIFT_create(nfeatures=1500, contrastThreshold=0.03))
+
+
+def _matcher(features: Features):
+    if features == "orb":
+        return cv2.BFMatcher(cv2.NORM_HAMMING)
+    return cv2.FlannBasedMatcher(dict(algorithm=1, trees=4), dict(checks=16))
 
 
 def _cross2(a: np.ndarray, b: np.ndarray) -> float:
@@ -54,10 +75,13 @@ class PlanarTracker:
     min_inliers: fewest inlier correspondences to accept a homography; typical 15.
     min_quality: quality below which the track is lost, in [0, 1]; typical 0.3.
     n_track: corners followed per frame; typical 150 (cost grows with it).
+    features: keypoints for detection: "sift" (robust, ≈ 15 ms at 320×240) or "orb" (≈ 3 ms,
+        fewer detections on small, tilted views).
     """
 
     def __init__(self, texture: np.ndarray, picture: PlanarPicture = PlanarPicture(), *,
-                 min_inliers: int = 15, min_quality: float = 0.3, n_track: int = 150) -> None:
+                 min_inliers: int = 15, min_quality: float = 0.3, n_track: int = 150,
+                 features: Features = "sift") -> None:
         gray, _ = check_image(texture)
         self.picture = picture
         self.min_inliers = min_inliers
@@ -78,27 +102,28 @@ class PlanarTracker:
             if img.shape[1] < 160:
                 break
             img = cv2.pyrDown(img)
-        self._sift = cv2.SIFT_create(nfeatures=600, contrastThreshold=0.03)
-        ref_sift = cv2.SIFT_create(nfeatures=2500, contrastThreshold=0.03)
+        if features not in ("sift", "orb"):
+            raise ServoError(f"features must be 'sift' or 'orb', got {features!r}")
+        self._sift, ref_sift = _feature_detectors(features)
         pts, descs = [], []
         # keypoints of the reference as seen frontally and foreshortened (affine-simulated views,
         # as in ASIFT): SIFT is not invariant to the 40–60° tilt of the tray
         for level in (1, 2):
             lvl_img, P = self._pyramid[min(level, len(self._pyramid) - 1)]
             for sx, sy in _SIMULATED_TILTS:
-                A = np.diag([sx, sy, 1.0])
                 view = cv2.resize(lvl_img, None, fx=sx, fy=sy, interpolation=cv2.INTER_AREA) if (sx, sy) != (1, 1) else lvl_img
                 kps, d = ref_sift.detectAndCompute(view, None)
                 if d is None:
                     continue
-                uv = self._apply(np.linalg.inv(A), np.array([k.pt for k in kps]))
+                # cv2.resize maps pixel centres: x_view = (x + ½)·s − ½
+                uv = (np.array([k.pt for k in kps]) + 0.5) / [sx, sy] - 0.5
                 pts.append(self._apply(P, uv))
                 descs.append(d)
         if not descs:
             raise ServoError("the picture texture has no keypoints: it cannot be detected")
         self._ref_xy = np.vstack(pts)  # (N, 2) plane metres
         self._ref_desc = np.vstack(descs)
-        self._matcher = cv2.FlannBasedMatcher(dict(algorithm=1, trees=4), dict(checks=32))
+        self._matcher = _matcher(features)
         self._matcher.add([self._ref_desc])
         self._matcher.train()
         self._H: np.ndarray | None = None  # image px ← plane metres
@@ -142,6 +167,16 @@ class PlanarTracker:
 
     # -- detection ----------------------------------------------------------------------------
     def _detect_homography(self, gray: np.ndarray) -> np.ndarray | None:
+        """Image px ← plane m homography from keypoints, or None.
+
+        First on the half-resolution image (4× cheaper; enough when the picture is large in view),
+        then, if that fails, at full resolution.
+        """
+        half = cv2.pyrDown(gray)
+        H = self._keypoint_homography(half, 2.0)
+        return H if H is not None else self._keypoint_homography(gray, 1.0)
+
+    def _keypoint_homography(self, gray: np.ndarray, scale: float) -> np.ndarray | None:
         kps, desc = self._sift.detectAndCompute(gray, None)
         if desc is None or len(kps) < self.min_inliers:
             return None
@@ -149,12 +184,12 @@ class PlanarTracker:
         good = [m[0] for m in matches if len(m) == 2 and m[0].distance < 0.8 * m[1].distance]
         if len(good) < self.min_inliers:
             return None
-        uv = np.array([kps[m.queryIdx].pt for m in good])
+        uv = np.array([kps[m.queryIdx].pt for m in good]) * scale  # cv2.pyrDown: pixel i ↔ full pixel 2i
         xy = self._ref_xy[[m.trainIdx for m in good]]
-        H, mask = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 3.0, maxIters=2000, confidence=0.999)
+        H, mask = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 3.0 * scale, maxIters=2000, confidence=0.999)
         if H is None or mask is None or int(mask.sum()) < self.min_inliers:
             return None
-        return H if self._plausible(H, gray.shape) else None
+        return H if self._plausible(H, (gray.shape[0] * scale, gray.shape[1] * scale)) else None
 
     def _plausible(self, H: np.ndarray, shape: tuple[int, ...]) -> bool:
         """The picture maps to a convex quad, in front, not absurdly small or large."""

@@ -5,9 +5,9 @@
 - `tray_picture.png` (960×720): texture-rich — a smooth multi-scale colour field under a few
   hundred random shapes (polygons, discs, rings, bars, glyphs) whose sizes spread over two
   decades, with a dark border. Nothing repeats, so keypoints on any third of it are unique.
-- `box_front.png`, `box_back.png`, `box_left.png`, `box_right.png` (300×600), `box_top.png`,
-  `box_bottom.png` (300×300): one palette and one big glyph per face, so faces differ.
-- `can_label.png` (1037×600): the label unwrapped (width = 2πr).
+- `box_front.png`, `box_back.png`, `box_left.png`, `box_right.png` (120×240), `box_top.png`,
+  `box_bottom.png` (120×120): one palette and one big glyph per face, so faces differ.
+- `can_label.png` (415×240): the label unwrapped (width = 2πr).
 - `target_blobs.png`, `target_aruco_left.png`, `target_aruco_right.png` (400×400): hand plates.
 
 All are BGR uint8; generating them takes well under a second. They are the project's own work
@@ -118,8 +118,25 @@ def _palette(hue: int, rng: np.random.Generator) -> np.ndarray:
     return cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)[0].astype(int)
 
 
-def box_face(face: str, model: BoxModel = BoxModel(), px_per_m: float = 5000.0) -> np.ndarray:
-    """The texture of one box face (rows, cols, 3) BGR uint8 at px_per_m (default 0.2 mm/px)."""
+def _shrink(img: np.ndarray, factor: float) -> np.ndarray:
+    if factor == 1.0:
+        return img
+    h, w = img.shape[:2]
+    return cv2.resize(img, (int(round(w * factor)), int(round(h * factor))), interpolation=cv2.INTER_AREA)
+
+
+#: Resolution the box and can textures are drawn at, and shipped at (px/m). Shipped at 0.5 mm/px:
+#: about the eye camera's resolution at 0.25 m, so renderers without mip-mapping (TinyRenderer)
+#: do not alias them.
+DRAW_PX_PER_M, SHIP_PX_PER_M = 5000.0, 2000.0
+
+
+def box_face(face: str, model: BoxModel = BoxModel(), px_per_m: float = SHIP_PX_PER_M) -> np.ndarray:
+    """The texture of one box face (rows, cols, 3) BGR uint8 at px_per_m (default 0.5 mm/px)."""
+    return _shrink(_box_face(face, model), px_per_m / DRAW_PX_PER_M)
+
+
+def _box_face(face: str, model: BoxModel, px_per_m: float = DRAW_PX_PER_M) -> np.ndarray:
     wm, hm = model.face_size(face)  # type: ignore[arg-type]
     w, h = int(round(wm * px_per_m)), int(round(hm * px_per_m))
     rng = np.random.default_rng(1000 + BOX_FACES.index(face))  # type: ignore[arg-type]
@@ -139,8 +156,12 @@ def box_face(face: str, model: BoxModel = BoxModel(), px_per_m: float = 5000.0) 
     return img
 
 
-def can_label(model: CanModel = CanModel(), px_per_m: float = 5000.0) -> np.ndarray:
-    """The can's label unwrapped (rows, cols, 3) BGR uint8: width = 2πr, height = h."""
+def can_label(model: CanModel = CanModel(), px_per_m: float = SHIP_PX_PER_M) -> np.ndarray:
+    """The can's label unwrapped (rows, cols, 3) BGR uint8: width = 2πr, height = h (0.5 mm/px)."""
+    return _shrink(_can_label(model), px_per_m / DRAW_PX_PER_M)
+
+
+def _can_label(model: CanModel, px_per_m: float = DRAW_PX_PER_M) -> np.ndarray:
     w, h = int(round(model.circumference * px_per_m)), int(round(model.height * px_per_m))
     rng = np.random.default_rng(2000)
     pal = _palette(10, rng)
