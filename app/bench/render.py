@@ -4,7 +4,9 @@ Figures (median over the repetitions, ms): `render_ms_median` (one left-eye 320�
 `SceneRenderer.render`), `physics_step_ms_median` (one 1/240 s physics step with the tray held
 in both hands), `frame_ms_median` (a whole camera frame: 16 physics steps + one render, i.e.
 `step_frame()` + `image("left_eye")`), and `tiny_renderer_ms_median` (the TinyRenderer part of
-a render). The loop budget is ≥ 60 frames per wall second, i.e. frame_ms ≤ 16.7.
+a render). The loop budget is ≥ 60 frames per wall second, i.e. frame_ms ≤ 16.7. The `_cpu_`
+figures are this process's CPU time (`time.process_time`), less sensitive to other processes on
+a shared machine; `load_average_1min` says how shared it was.
 """
 
 from __future__ import annotations
@@ -25,17 +27,19 @@ def run(quick: bool = False) -> dict:
     try:
         sim.step_frame()
         sim.image("left_eye")
-        steps, renders, frames, tiny = [], [], [], []
+        steps, renders, frames, tiny, renders_cpu, steps_cpu = [], [], [], [], [], []
         K = sim._true_intrinsics["left_eye"]
-        for _ in range(n):
-            t0 = time.perf_counter()
+        for _ in range(4 * n):
+            t0, c0 = time.perf_counter(), time.process_time()
             sim.step_physics()
             steps.append(time.perf_counter() - t0)
+            steps_cpu.append(time.process_time() - c0)
         for _ in range(n):
             tMc = sim._true_tMc("left_eye")
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             sim.renderer.render(tMc, K)
             renders.append(time.perf_counter() - t0)
+            renders_cpu.append(time.process_time() - c0)
             t0 = time.perf_counter()
             p.getCameraImage(K.width, K.height, gl_view(tMc), gl_projection(K), renderer=p.ER_TINY_RENDERER,
                              shadow=0, flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=sim.renderer.client)
@@ -53,6 +57,9 @@ def run(quick: bool = False) -> dict:
         "tiny_renderer_ms_median": ms(tiny),
         "physics_step_ms_median": ms(steps),
         "frame_ms_median": ms(frames),
+        "render_cpu_ms_median": ms(renders_cpu),
+        "physics_step_cpu_ms_median": ms(steps_cpu),
+        "load_average_1min": round(__import__("os").getloadavg()[0], 2),
         "steps_per_frame": 16,
         "image_width": K.width,
         "image_height": K.height,

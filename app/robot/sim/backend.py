@@ -38,6 +38,7 @@ from app.robot.sim.clock import SimClock
 from app.robot.sim.grasp import Grasps, link_pose
 from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture
 from app.robot.sim.render import SceneRenderer
+from servo.camera import CameraIntrinsics
 
 _CAMERA_SIDE: dict[str, Side] = {"left_eye": "left", "right_eye": "right"}
 HAND_CLOSING_SPEED = 2.0
@@ -173,7 +174,7 @@ class SimRobot(Robot):
         names = self._names(names)
         return np.array([self._q_min[n] for n in names]), np.array([self._q_max[n] for n in names])
 
-    def intrinsics(self, camera: str) -> object:
+    def intrinsics(self, camera: str) -> CameraIntrinsics:
         return self._intrinsics[self._camera(camera)]
 
     def model(self) -> RomeoModel:
