@@ -59,8 +59,8 @@ def test_can_label_points_lie_on_the_cylinder():
 def test_shipped_textures_have_the_documented_shapes():
     assert texture("tray_picture.png").shape == (720, 960, 3)
     for face in ("front", "back", "left", "right"):
-        assert texture(f"box_{face}.png").shape == (600, 300, 3)
-    assert texture("box_top.png").shape == texture("box_bottom.png").shape == (300, 300, 3)
+        assert texture(f"box_{face}.png").shape == (240, 120, 3)
+    assert texture("box_top.png").shape == texture("box_bottom.png").shape == (120, 120, 3)
     assert texture("can_label.png").shape[1] / texture("can_label.png").shape[0] == pytest.approx(
         CanModel().circumference / CanModel().height, rel=0.01)
     np.testing.assert_array_equal(texture("target_blobs.png"), FourBlobTarget().texture(400))
