@@ -57,10 +57,12 @@ def joint_vector(names: tuple[str, ...], positions: Mapping[str, float]) -> np.n
 class SceneView:
     """The 3-D scene of a viser server, updated from session snapshots (`update`)."""
 
-    def __init__(self, server, *, show_robot: bool = True, picture_rgb: np.ndarray | None = None):
+    def __init__(self, server, *, show_robot: bool = True, picture_rgb: np.ndarray | None = None,
+                 cast_shadow: bool = False):
         self.server = server
         scene = server.scene
         scene.set_up_direction("+z")
+        scene.configure_default_lights(enabled=True, cast_shadow=cast_shadow)
         scene.add_grid("/floor", width=3.0, height=3.0, position=(0.3, 0.0, -1.078), cell_size=0.25)
         cx, cy = TABLE_CENTRE
         scene.add_box("/table", dimensions=(*TABLE_SIZE, 0.04), color=(150, 120, 90),

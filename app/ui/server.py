@@ -79,13 +79,17 @@ class MazeApp:
     """The viser server and display thread for one session (see the module docstring)."""
 
     FRAME_PERIOD = 1 / 30
+    """How often the display thread polls the session (s)."""
 
     def __init__(self, session: MazeSession, *, host: str = "127.0.0.1", port: int = 8080,
-                 show_robot: bool = True, best_times: BestTimes | None = None):
+                 show_robot: bool = True, best_times: BestTimes | None = None, scene_rate_hz: float = 10.0):
         import viser
         import viser._messages as vmsg
 
         self.session = session
+        if not 0.5 <= scene_rate_hz <= 30:
+            raise UsageError(f"scene_rate_hz must be in [0.5, 30] Hz, got {scene_rate_hz!r}")
+        self.scene_period = 1.0 / scene_rate_hz
         self.best_times = BestTimes() if best_times is None else best_times
         self.tilt_input = TiltInput()
         self._levels = shipped_levels()
@@ -158,7 +162,7 @@ class MazeApp:
     # --- display thread -----------------------------------------------------------------------
     def _loop(self) -> None:
         last_image = None
-        next_text = next_plot = 0.0
+        next_text = next_plot = next_scene = 0.0
         errors = 0
         while not self._stop.wait(self.FRAME_PERIOD):
             try:
@@ -170,8 +174,10 @@ class MazeApp:
                 if snap.image is not None and snap.image is not last_image:
                     last_image = snap.image
                     self.panels.eye.image = cv2.cvtColor(snap.image, cv2.COLOR_BGR2RGB)
-                    self.scene.update(snap)
                     self.frames_sent += 1
+                if now >= next_scene:
+                    next_scene = now + self.scene_period
+                    self.scene.update(snap)
                 best = self._record(snap)
                 if now >= next_text:
                     next_text = now + 0.1
