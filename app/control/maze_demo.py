@@ -45,6 +45,7 @@ from servo.law import ContinuityTerm
 from servo.redundancy import JointLimits
 from servo.tasks.dual_arm import master_slave_velocities, object_twist_transform
 from servo.tasks.gaze import gaze_velocity
+from servo.tasks.pbvs import pbvs_task
 from servo.tasks.task import _task_velocity
 from servo.features.pbvs import pose_error
 
@@ -78,7 +79,8 @@ class MazeDemoConfig:
     human_dead_band: float = 0.01
     """Tilts a person asks below this are taken as 0 (rad)."""
     scheme: SlaveScheme = "master_slave"
-    """"master_slave" (eq. 16) or "independent" (each arm its own PBVS of the object: the comparison)."""
+    """"master_slave" (eq. 16), or "independent": the slave servoes its own hand (eq. 9) to where
+    the object's desired pose puts it, from its believed kinematics — the comparison."""
     master: Side = "left"
     """The master arm."""
     rho: float = 0.1
@@ -419,13 +421,19 @@ class MazeDemo:
             )
             q_dot = {master: cmd.q_dot_master, slave: cmd.q_dot_slave}
             e, v_o = cmd.e, cmd.v_o
-        else:  # each arm its own PBVS of the object, with its own secondary task
+        else:
+            # The comparison: the master servoes the object (eq. 14) alone; the slave servoes its
+            # own hand, eq. (9), to where the object's desired pose wants it, tMh* = tMo*·hMo⁻¹,
+            # its current pose from its believed kinematics tMw(q)·wMh — no coupling of eq. (16).
             e, L = pose_error(odMo.homogeneous, check=False)
-            q_dot = {}
-            for side in SIDES:
-                J = L @ (oVw[side] @ wJw[side])
-                q_dot[side] = _task_velocity(J, e, cfg.arm_gain, q_arm[side], self._limits[side], None, None,
-                                             self.continuity[side], t, 0.1, 0.7).q_dot
+            J = L @ (oVw[master] @ wJw[master])
+            q_dot = {master: _task_velocity(J, e, cfg.arm_gain, q_arm[master], self._limits[master], None, None,
+                                            self.continuity[master], t, 0.1, 0.7).q_dot}
+            tMh = model.tMf(data, WRIST_FRAME[slave]) * self.wMh[slave]
+            hdMh = (tMod * self.hMo[slave].inverse()).inverse() * tMh
+            task = pbvs_task(hdMh.homogeneous, self.wMh[slave].inverse().action, wJw[slave], check=False)
+            q_dot[slave] = _task_velocity(task.J, task.e, cfg.arm_gain, q_arm[slave], self._limits[slave], None,
+                                          None, self.continuity[slave], t, 0.1, 0.7).q_dot
             v_o = oVw[master] @ wJw[master] @ q_dot[master]
         return np.concatenate([q_dot["left"], q_dot["right"]]), e, v_o
 

@@ -27,6 +27,17 @@ from game.level import LevelSpec
 
 CAMERA = "left_eye"
 
+#: The level played when none is given (a shipped level's file stem).
+DEFAULT_LEVEL = "01_first_steps"
+
+
+def default_level() -> LevelSpec:
+    """The shipped default level."""
+    from assets import ASSETS_DIR
+    from game.level import load_level
+
+    return load_level(ASSETS_DIR / "levels" / f"{DEFAULT_LEVEL}.toml")
+
 
 def make_bias(preset: str, scale: float = 1.0) -> CalibrationBias:
     """The named calibration bias: "none", or "paper" times `scale`."""
