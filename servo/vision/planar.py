@@ -98,7 +98,7 @@ class PlanarTracker:
         for _ in range(5):
             s = w / img.shape[1]
             S = np.diag([s, s, 1.0])  # level px → full px (cv2.pyrDown: level pixel i sits on full pixel s·i)
-            self._pyramid.append((img, self._T @ S))
+            self._pyramid.append((np.maximum(img, 1), self._T @ S))
             if img.shape[1] < 160:
                 break
             img = cv2.pyrDown(img)
@@ -126,6 +126,8 @@ class PlanarTracker:
         self._matcher = _matcher(features)
         self._matcher.add([self._ref_desc])
         self._matcher.train()
+        self._kernel = np.ones((7, 7), np.uint8)
+        self._kernel3 = np.ones((3, 3), np.uint8)
         self._H: np.ndarray | None = None  # image px ← plane metres
         self._cMo: pin.SE3 | None = None
 
@@ -216,21 +218,21 @@ class PlanarTracker:
                 level = k
             else:
                 break
-        ref, P = self._pyramid[level]
+        ref, P = self._pyramid[level]  # grey levels ≥ 1: 0 marks "outside the picture" once warped
         Hl = H @ P  # image px ← level px
         warped = cv2.warpPerspective(ref, Hl, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                                      borderValue=0)
-        mask = cv2.warpPerspective(np.full(ref.shape, 255, np.uint8), Hl, (w, h), flags=cv2.INTER_NEAREST)
-        mask = cv2.erode(mask, np.ones((7, 7), np.uint8))
+        inside = cv2.compare(warped, 0, cv2.CMP_GT)
+        mask = cv2.erode(inside, self._kernel)
         if cv2.countNonZero(mask) < 200:
             return None
         # match brightness and contrast of the template to the image inside the mask
-        m = mask > 0
-        a_mu, a_sd = float(warped[m].mean()), float(warped[m].std()) + 1e-6
-        b_mu, b_sd = float(gray[m].mean()), float(gray[m].std()) + 1e-6
-        warped = cv2.convertScaleAbs(warped, alpha=b_sd / a_sd, beta=b_mu - a_mu * b_sd / a_sd)
-        full = cv2.warpPerspective(np.full(ref.shape, 255, np.uint8), Hl, (w, h), flags=cv2.INTER_LINEAR)
-        warped = np.where(full == 255, warped, gray)  # outside the picture: the image itself
+        a_mu, a_sd = (float(v[0, 0]) for v in cv2.meanStdDev(warped, mask=mask))
+        b_mu, b_sd = (float(v[0, 0]) for v in cv2.meanStdDev(gray, mask=mask))
+        alpha = b_sd / (a_sd + 1e-6)
+        warped = cv2.convertScaleAbs(warped, alpha=alpha, beta=b_mu - a_mu * alpha)
+        # outside the picture (and on its 1-px rim, blended with the border): the image itself
+        warped = cv2.copyTo(gray, cv2.bitwise_not(cv2.erode(inside, self._kernel3)), warped)
         p0 = cv2.goodFeaturesToTrack(warped, maxCorners=self.n_track, qualityLevel=0.01, minDistance=6,
                                      mask=mask, blockSize=5)
         if p0 is None or len(p0) < self.min_inliers:
