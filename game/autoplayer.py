@@ -43,19 +43,19 @@ class PlayerConfig:
 
     tilt_limit: float = 0.28
     """Largest tilt about each axis (radians, 0.05 … 0.5; the original demo used about 0.25–0.32)."""
-    v_max: float = 0.08
+    v_max: float = 0.12
     """Cruise speed along a corridor (m/s, 0.02 … 0.3)."""
     v_max_near_hole: float = 0.04
     """Cruise speed on a corridor that passes next to a hole (m/s)."""
-    v_wall: float = 0.03
+    v_wall: float = 0.06
     """Speed allowed at a turn whose far side is a wall: the wall stops the ball (m/s)."""
-    a_brake: float = 0.15
+    a_brake: float = 0.25
     """Planned deceleration before a turn (m/s², 0.05 … 1)."""
     k_v: float = 2.0
     """Gain of the speed loop along the corridor (1/s)."""
-    k_p: float = 6.0
+    k_p: float = 10.0
     """Stiffness of the centring across the corridor (1/s²)."""
-    k_d: float = 4.0
+    k_d: float = 5.0
     """Damping across the corridor (1/s)."""
     lead: float = 0.5
     """Look-ahead (seconds) on the distance left, to absorb the tray's lag (0 … 2; about the lag's
@@ -65,7 +65,7 @@ class PlayerConfig:
     that small corrections are not lost in the ball's static resistance (0 … 0.05)."""
     hole_cost: float = 4.0
     """Extra path cost of a cell next to a hole (cells)."""
-    turn_tolerance: float = 0.25
+    turn_tolerance: float = 0.45
     """How close to a turn's cell centre the ball must be (cells) before the turn is taken."""
 
     def __post_init__(self) -> None:
