@@ -50,6 +50,9 @@ SKY_BGR = (200, 190, 180)
 
 """Background colour where no surface is hit (a pale wall)."""
 
+_GROUP_RADIUS = {"box": 0.075, "can": 0.075, "tray": 0.2, "plate_left": 0.03, "plate_right": 0.03}
+"""Radius of a sphere around each object group's origin that holds all of it (m)."""
+
 PAINTER_ORDER = ("floor", "table", "person", "tray")
 """Order the planar layers are painted in, farthest first: in these scenes none of them can hide
 a farther one in this list (the person stands behind the table, above its top)."""
@@ -233,6 +236,27 @@ def _person_texture() -> np.ndarray:
     return cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2BGR)
 
 
+HULL_VERTICES = 32
+"""Vertices kept on each link's hull (farthest-point sampled): TinyRenderer's cost is per triangle."""
+
+
+def _coarse_hull(mesh, n: int):
+    """The convex hull of `n` of the mesh hull's vertices, chosen by farthest-point sampling."""
+    import trimesh
+
+    hull = mesh.convex_hull
+    points = np.asarray(hull.vertices)
+    if len(points) <= n:
+        return hull
+    chosen = [int(np.argmax(np.linalg.norm(points - points.mean(0), axis=1)))]
+    distance = np.linalg.norm(points - points[chosen[0]], axis=1)
+    for _ in range(n - 1):
+        k = int(np.argmax(distance))
+        chosen.append(k)
+        distance = np.minimum(distance, np.linalg.norm(points - points[k], axis=1))
+    return trimesh.convex.convex_hull(points[chosen])
+
+
 def hull_mesh(path: str, *, box: bool = False) -> Path:
     """The convex hull (or, box=True, the oriented bounding box) of a mesh file, as an .obj in
     the cache folder (made once, with trimesh).
@@ -247,14 +271,14 @@ def hull_mesh(path: str, *, box: bool = False) -> Path:
     import trimesh
 
     source = Path(path)
-    digest = hashlib.sha256(f"{source.resolve()}:{source.stat().st_size}:{box}".encode()).hexdigest()[:12]
+    digest = hashlib.sha256(f"{source.resolve()}:{source.stat().st_size}:{box}:{HULL_VERTICES}".encode()).hexdigest()[:12]
     folder = Path(tempfile.gettempdir()) / "romeo-maze" / "hulls"
     folder.mkdir(parents=True, exist_ok=True)
     out = folder / f"{source.stem}-{digest}.obj"
     if not out.is_file():
         mesh = trimesh.load(str(source), force="mesh")
         tmp = folder / f".{out.stem}.{id(mesh)}.obj"
-        simple = mesh.bounding_box_oriented if box else mesh.convex_hull
+        simple = mesh.bounding_box_oriented if box else _coarse_hull(mesh, HULL_VERTICES)
         simple.export(str(tmp))
         tmp.replace(out)
     return out
@@ -307,6 +331,9 @@ class SceneRenderer:
                 self.joint_index[info[1].decode()] = j
         self.finger_mimic = self._finger_mimic(text)
         self._textures: dict[str, int] = {}
+        self._rgba: dict[int, list[float]] = {}
+        self._shown: dict[str, bool] = {}
+        self._group_poses: dict[str, pin.SE3] = {}
         self._bodies: dict[str, list[tuple[int, pin.SE3]]] = {}
         self._build_objects(target_kind)
 
@@ -331,11 +358,12 @@ class SceneRenderer:
             self._textures[key] = p.loadTexture(str(_texture_file(image, key)), physicsClientId=self.client)
         return self._textures[key]
 
-    def _add(self, group: str, shape: int, offset: pin.SE3, texture: int | None = None) -> None:
+    def _add(self, group: str, shape: int, offset: pin.SE3, texture: int | None = None, rgba=(1, 1, 1, 1)) -> None:
         body = p.createMultiBody(0, -1, shape, physicsClientId=self.client)
         if texture is not None:
             p.changeVisualShape(body, -1, textureUniqueId=texture, physicsClientId=self.client)
         self._bodies.setdefault(group, []).append((body, offset))
+        self._rgba[body] = list(rgba)
 
     def _build_objects(self, target_kind: str) -> None:
         c = self.client
@@ -350,15 +378,14 @@ class SceneRenderer:
         # tray: handles and the four edges (the top face is a PlaneLayer)
         L, W, T = scene.TRAY_SIZE
         wood = [0.55, 0.37, 0.24, 1.0]
-        handle = p.createVisualShape(p.GEOM_CYLINDER, radius=scene.HANDLE_RADIUS, length=scene.HANDLE_LENGTH,
-                                     rgbaColor=[0.25, 0.25, 0.28, 1.0], physicsClientId=c)
+        handle = self._prism_shape(scene.HANDLE_RADIUS, scene.HANDLE_LENGTH, 10, [0.25, 0.25, 0.28, 1.0])
         along_x = pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.zeros(3))
         for side in SIDES:
-            self._add("tray", handle, scene.tray_oMhandle(side) * along_x)
+            self._add("tray", handle, scene.tray_oMhandle(side) * along_x, rgba=[0.25, 0.25, 0.28, 1.0])
         corners = [np.array([-L / 2, -W / 2]), np.array([L / 2, -W / 2]), np.array([L / 2, W / 2]), np.array([-L / 2, W / 2])]
         for k in range(4):
             a, b = corners[k], corners[(k + 1) % 4]
-            self._add("tray", self._strip_shape(a, b, T, wood, segments=12), I)
+            self._add("tray", self._strip_shape(a, b, T, wood, segments=12), I, rgba=wood)
         # box: one textured quad per face
         box = BoxModel(size=scene.BOX_SIZE)
         for face in BOX_FACES:
@@ -369,11 +396,11 @@ class SceneRenderer:
         # can: a textured open cylinder and two lids
         can = CanModel(radius=scene.CAN_RADIUS, height=scene.CAN_HEIGHT)
         label = _read_texture("can_label.png")
-        self._add("can", self._cylinder_shape(can, 48), I, self._texture("can-label", label))
+        self._add("can", self._cylinder_shape(can, 24), I, self._texture("can-label", label))
         for z in (scene.CAN_HEIGHT / 2, -scene.CAN_HEIGHT / 2):
             lid = p.createVisualShape(p.GEOM_CYLINDER, radius=scene.CAN_RADIUS * 0.999, length=0.001,
                                       rgbaColor=[0.75, 0.75, 0.78, 1.0], physicsClientId=c)
-            self._add("can", lid, pin.SE3(np.eye(3), np.array([0, 0, z])))
+            self._add("can", lid, pin.SE3(np.eye(3), np.array([0, 0, z])), rgba=[0.75, 0.75, 0.78, 1.0])
         # planar layers
         top, top_size = tray_top_texture(_read_texture("tray_picture.png"))
         table = cv2.resize(_checker(2, 64, (90, 120, 150), (95, 125, 155)), (512, 512))
@@ -399,6 +426,22 @@ class SceneRenderer:
             "table": pin.SE3(table_R, np.array([cx, cy, scene.TABLE_TOP_Z])),
             "person": pin.SE3(np.column_stack([x_p, np.cross(z_p, x_p), z_p]), np.array(scene.PERSON_POSITION)),
         }
+
+    def _prism_shape(self, radius: float, length: float, sides: int, rgba) -> int:
+        """A closed low-poly cylinder along z, centred (PyBullet's own cylinder has many more triangles)."""
+        vertices, normals, indices = [], [], []
+        for k in range(sides):
+            a = 2 * np.pi * k / sides
+            for z in (length / 2, -length / 2):
+                vertices.append([radius * np.cos(a), radius * np.sin(a), z])
+                normals.append([np.cos(a), np.sin(a), 0.0])
+        for k in range(sides):
+            i, j = 2 * k, 2 * ((k + 1) % sides)
+            indices += [i, i + 1, j + 1, i, j + 1, j]
+        for k in range(1, sides - 1):  # the two caps, as fans
+            indices += [0, 2 * k, 2 * (k + 1), 1, 2 * (k + 1) + 1, 2 * k + 1]
+        return p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
+                                   rgbaColor=list(rgba), physicsClientId=self.client)
 
     def _strip_shape(self, a: np.ndarray, b: np.ndarray, height: float, rgba, segments: int) -> int:
         """A vertical strip from (a, 0) to (b, 0) down to z = height (the tray's side), cut into
@@ -450,14 +493,37 @@ class SceneRenderer:
             tMg = poses.get(group)
             if tMg is None:
                 continue
+            self._group_poses[group] = tMg
             for body, offset in bodies:
                 pos, quat = scene.se3_to_pybullet(tMg * offset)
                 p.resetBasePositionAndOrientation(body, pos, quat, physicsClientId=c)
         self.layer_poses["tray"] = poses["tray"]
 
+    def _cull(self, tMc: pin.SE3, K: CameraIntrinsics) -> None:
+        """Hide the object groups whose bounding sphere is out of view: TinyRenderer spends about
+        0.05–0.1 ms on every shape it is given, seen or not, and nothing on a transparent one."""
+        corners = np.array([[-K.u0 / K.px, -K.v0 / K.py], [(K.width - K.u0) / K.px, (K.height - K.v0) / K.py]])
+        half_fov = np.arctan(np.max(np.hypot(np.abs(corners[:, 0])[:, None], np.abs(corners[:, 1])[None, :])))
+        cMt = tMc.inverse()
+        for group, tMg in self._group_poses.items():
+            X = cMt.act(tMg.translation)
+            dist = float(np.linalg.norm(X))
+            radius = _GROUP_RADIUS.get(group, 0.05)
+            if dist <= radius:
+                show = True
+            else:
+                angle = float(np.arccos(np.clip(X[2] / dist, -1.0, 1.0)))
+                show = angle - np.arcsin(min(1.0, radius / dist)) < half_fov
+            if self._shown.get(group) != show:
+                for body, _ in self._bodies[group]:
+                    rgba = self._rgba[body] if show else [1, 1, 1, 0]
+                    p.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=self.client)
+                self._shown[group] = show
+
     def render(self, tMc: pin.SE3, K: CameraIntrinsics) -> np.ndarray:
         """BGR uint8 image (H, W, 3) seen from the optical frame posed at tMc with intrinsics K."""
         c = self.client
+        self._cull(tMc, K)
         _, _, rgba, depth, _ = p.getCameraImage(
             K.width, K.height, gl_view(tMc), gl_projection(K), renderer=p.ER_TINY_RENDERER, shadow=0,
             lightDirection=(LIGHT_DIRECTION_t * 10).tolist(), lightAmbientCoeff=AMBIENT, lightDiffuseCoeff=DIFFUSE,
