@@ -263,13 +263,16 @@ class IdealSession(MazeSession):
                     wall0, sim0 = time.perf_counter(), self._time
 
     def advance(self, dt: float) -> SessionSnapshot:
-        """Step the session synchronously by dt seconds of simulation time; return the latest snapshot."""
+        """Step the session synchronously by dt seconds of simulation time; return the snapshot at its end."""
         if not (np.isfinite(dt) and dt >= 0):
             raise UsageError(f"dt must be ≥ 0 seconds, got {dt!r}")
         if self._thread is not None:
             raise UsageError("advance() steps a stopped session; this one runs in a thread")
         for _ in range(int(round(dt / self._h))):
             self._tick()
+        with self._lock:
+            if self._snapshot.stamp != self._time:
+                self._snapshot = self._make_snapshot(render=True)
         return self._snapshot
 
     # --- internals ----------------------------------------------------------------------------

@@ -98,7 +98,7 @@ class MazeApp:
         self.server = viser.ViserServer(host=host, port=port, label="romeo-maze", verbose=False)
         self.server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
         self.server.gui.set_panel_label("romeo-maze")
-        self.server._websock_interface.queue_message(vmsg.RunJavascriptMessage(source=KEY_SCRIPT))
+        self.server.scene._websock_interface.queue_message(vmsg.RunJavascriptMessage(source=KEY_SCRIPT))
         self.panels = Panels(self.server, self, levels=tuple(self._levels), tilt_limit_deg=math.degrees(snap.tilt_limit),
                              bias_presets=BIAS_PRESETS, initial_level=snap.level_key)
         with self.panels.plots_folder:

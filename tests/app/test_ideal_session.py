@@ -1,0 +1,133 @@
+"""The ideal-tray session: a lagging tray, the game engine, the eye view, and safe commands."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from app.control.ideal_session import IdealConfig, IdealSession
+from app.errors import UsageError
+from game.level import parse_level
+
+CORRIDOR = parse_level('cell = 0.02\ngrid = """\n#######\n#S...G#\n#######\n"""')
+NO_RESTART = IdealConfig(auto_restart_s=None)
+
+
+@pytest.fixture(scope="module")
+def session_factory():
+    made = []
+
+    def make(level=CORRIDOR, **kw) -> IdealSession:
+        s = IdealSession(level, "corridor", **kw)
+        made.append(s)
+        return s
+
+    yield make
+    for s in made:
+        s.close()
+
+
+def test_tray_follows_the_command_through_a_first_order_lag(session_factory):
+    """tilt(t) = c·(1 − e^(−t/τ)) for a step command c; τ = 0.3 s."""
+    s = session_factory(config=NO_RESTART, mode="human")
+    s.set_human_tilt(0.2, 0.0)
+    snap = s.advance(0.3)
+    assert snap.tilt_measured.about_x == pytest.approx(0.2 * (1 - math.exp(-1)), rel=0.03)
+    snap = s.advance(1.5)
+    assert snap.tilt_measured.about_x == pytest.approx(0.2, abs=1e-3)
+    assert snap.task_error_deg == pytest.approx(0.0, abs=0.1)
+
+
+def test_human_tilt_is_clamped_to_the_limit_and_non_finite_values_ignored(session_factory):
+    s = session_factory(config=NO_RESTART, mode="human")
+    s.set_human_tilt(5.0, -5.0)
+    lim = s.snapshot().tilt_limit
+    assert tuple(s.advance(0.1).tilt_command) == (lim, -lim)
+    s.set_human_tilt(float("nan"), 0.0)
+    s.set_human_tilt("abc", 0.0)
+    assert tuple(s.advance(0.1).tilt_command) == (lim, -lim)
+
+
+def test_auto_player_solves_a_level_and_the_phase_says_won(session_factory):
+    s = session_factory(config=NO_RESTART)
+    snap = s.advance(8.0)
+    assert snap.game.status == "won" and snap.phase == "won"
+    assert [e.kind for e in snap.game.events] == ["start", "goal"]
+
+
+def test_auto_mode_restarts_after_a_win(session_factory):
+    s = session_factory(config=IdealConfig(auto_restart_s=1.0))
+    for _ in range(100):
+        snap = s.advance(0.2)
+        if snap.game.status == "won":
+            break
+    assert snap.game.status == "won"
+    assert s.advance(1.2).game.status == "playing"
+
+
+def test_pause_stops_the_game_clock_and_holds_the_tray(session_factory):
+    s = session_factory(config=NO_RESTART, mode="human")
+    s.set_human_tilt(0.1, 0.0)
+    before = s.advance(0.5)
+    s.set_paused(True)
+    during = s.advance(1.0)
+    assert during.paused and during.game.elapsed == pytest.approx(before.game.elapsed, abs=0.02)
+    assert during.tilt_measured == pytest.approx(before.tilt_measured, abs=1e-2)
+    s.set_paused(False)
+    assert s.advance(0.5).game.elapsed > during.game.elapsed + 0.4
+
+
+def test_tilting_rolls_the_ball_the_way_the_tilt_convention_says(session_factory):
+    s = session_factory(config=NO_RESTART, mode="human")
+    x0 = s.snapshot().game.ball_m[0]
+    s.set_human_tilt(0.0, -0.15)  # negative about_y rolls toward +x_m
+    assert s.advance(1.0).game.ball_m[0] > x0 + 0.01
+
+
+def test_eye_image_is_a_bgr_camera_frame_showing_the_tray_and_it_changes(session_factory):
+    s = session_factory(config=NO_RESTART, mode="human")
+    a = s.snapshot().image
+    assert a.shape == (240, 320, 3) and a.dtype == np.uint8
+    centre = a[100:140, 140:180].astype(int)
+    assert centre.std() > 10  # the textured picture, not the plain background
+    s.set_human_tilt(0.25, 0.25)
+    b = s.advance(1.0).image
+    assert np.abs(a.astype(int) - b.astype(int)).mean() > 1.0
+
+
+def test_load_level_and_restart_reset_the_game(session_factory):
+    s = session_factory(config=NO_RESTART)
+    s.advance(1.0)
+    s.restart()
+    assert s.snapshot().game.status in ("ready", "playing")
+    other = parse_level('cell = 0.02\ngrid = """\n#####\n#S.G#\n#####\n"""')
+    s.load_level(other, "tiny")
+    snap = s.advance(0.1)
+    assert snap.level_key == "tiny" and snap.level == other and snap.game.falls == 0
+
+
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda s: s.set_mode("robot"), "unknown mode 'robot'"),
+    (lambda s: s.set_bias("huge"), "unknown bias preset 'huge'"),
+    (lambda s: s.set_bias("paper", 9.0), "scale"),
+    (lambda s: s.load_level("first_steps", "x"), "LevelSpec"),
+    (lambda s: s.advance(float("nan")), "dt"),
+])
+def test_unknown_values_are_refused_with_a_usage_error(session_factory, call, match):
+    with pytest.raises(UsageError, match=match):
+        call(session_factory(config=NO_RESTART))
+
+
+def test_running_session_is_paced_to_real_time_and_close_is_idempotent(session_factory):
+    s = session_factory(config=NO_RESTART).start(realtime=True)
+    t0, wall0 = s.snapshot().stamp, time.perf_counter()
+    time.sleep(1.0)
+    rate = (s.snapshot().stamp - t0) / (time.perf_counter() - wall0)
+    s.close()
+    s.close()
+    assert 0.7 < rate < 1.2
+    with pytest.raises(UsageError, match="closed"):
+        s.start()

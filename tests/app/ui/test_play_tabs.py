@@ -1,0 +1,30 @@
+"""Reliability in a real browser: several tabs at once, one closed mid-game; the game goes on."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.app.ui.conftest import start_play
+from tests.app.ui.page import HOLD_BUTTON, eye_sources, wait_for
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+def test_several_tabs_and_a_closed_tab_leave_the_game_running(browser, tmp_path):
+    play_no_robot = start_play(tmp_path, "--no-robot", "--no-3d-robot")  # the robot's meshes are not the point here
+    a = browser.new_page(viewport={"width": 800, "height": 600})
+    b = browser.new_page(viewport={"width": 800, "height": 600})
+    for page in (a, b):
+        page.goto(play_no_robot.url, timeout=30_000)
+        page.get_by_text("asked tilt:").first.wait_for(timeout=30_000)
+    wait_for(lambda: eye_sources(a) and eye_sources(b))
+    b.get_by_role("button", name="You play").click()   # one tab steers…
+    b.evaluate(HOLD_BUTTON, "↓")
+    b.close()                                           # …and goes away mid-game
+    a.bring_to_front()
+    seen = eye_sources(a)
+    wait_for(lambda: eye_sources(a) - seen, timeout=10)  # the other still receives frames
+    wait_for(lambda: "You play ·" in a.inner_text("body"), timeout=10)
+    a.close()
+    assert play_no_robot.proc.poll() is None
+    assert play_no_robot.interrupt() == 0

@@ -1,0 +1,81 @@
+"""The maze app in-process (viser server, no browser): validation, clamping, best times, readouts."""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import pytest
+
+from app.control.ideal_session import IdealConfig, IdealSession
+from app.errors import UsageError
+from app.ui.best_times import BestTimes
+from app.ui.panels import guarded
+from app.ui.server import MazeApp, shipped_levels
+from game.level import parse_level
+from tests.app.ui.conftest import free_port
+from tests.app.ui.page import wait_for
+
+TINY = parse_level('cell = 0.02\ngrid = """\n#####\n#S.G#\n#####\n"""')
+
+
+@pytest.fixture()
+def app(tmp_path):
+    session = IdealSession(TINY, "tiny", config=IdealConfig(auto_restart_s=None)).start(realtime=True)
+    maze = MazeApp(session, port=free_port(), show_robot=False, best_times=BestTimes(tmp_path / "best.json"))
+    yield maze
+    maze.stop()
+    session.close()
+
+
+def test_person_sliders_reach_the_session_clamped_to_the_tilt_limit(app):
+    app.set_mode("human")
+    app.set_sliders(1000.0, -1000.0)
+    lim = app.session.snapshot().tilt_limit
+    snap = wait_for(lambda: (s := app.session.snapshot()).tilt_command == (-lim, -lim) and s, timeout=5)
+    assert snap.mode == "human"
+
+
+def test_unknown_mode_level_and_preset_are_refused_without_touching_the_session(app):
+    before = app.session.snapshot()
+    for call in (lambda: app.set_mode("robot"), lambda: app.load_shipped_level("no_such_level"),
+                 lambda: app.set_bias("huge"), lambda: app.press("sideways", "key")):
+        with pytest.raises(UsageError):
+            call()
+    after = app.session.snapshot()
+    assert (after.mode, after.level_key) == (before.mode, before.level_key)
+
+
+def test_a_failing_browser_callback_never_raises_in_the_server():
+    calls = []
+
+    @guarded("test")
+    def callback(event):
+        calls.append(event)
+        raise UsageError("bad value")
+
+    callback(SimpleNamespace(client=None))
+    assert len(calls) == 1
+
+
+def test_win_is_recorded_as_the_levels_best_time_and_shown(app):
+    best = wait_for(lambda: app.best_times.best("tiny", "auto"), timeout=15)
+    assert 0 < best < 10
+    wait_for(lambda: "Goal!" in app.panels.status.content, timeout=5)
+    assert f"best {best:.2f} s" in app.panels.status.content
+
+
+def test_shipped_levels_load_by_name_and_random_levels_by_seed(app):
+    names = list(shipped_levels())
+    assert "first_steps" in names
+    app.load_shipped_level(names[1])
+    wait_for(lambda: app.session.snapshot().level_key == names[1], timeout=5)  # at the next frame
+    app.load_random_level(7)
+    snap = wait_for(lambda: (s := app.session.snapshot()).level_key == "seed:7" and s, timeout=5)
+    assert snap.level.rows == 9 and snap.game.falls == 0
+
+
+def test_eye_frames_are_sent_at_the_camera_rate(app):
+    n0, t0 = app.frames_sent, time.monotonic()
+    time.sleep(1.0)
+    assert app.frames_sent - n0 >= 5
