@@ -145,7 +145,10 @@ class AutoPlayer:
 
     # --- control ------------------------------------------------------------------------------
     def command(self, ball_m: np.ndarray, ball_v_m: np.ndarray) -> Tilt:
-        """The tilt (radians, about m's x and y; see game.gravity) for the ball at ball_m (2,), m, moving at ball_v_m (2,), m/s."""
+        """The tilt to command (radians, about m's x and y; sign convention in game.gravity).
+
+        ball_m (2,): the ball's centre in the maze frame m (metres); ball_v_m (2,): its velocity (m/s).
+        """
         p = np.asarray(ball_m, dtype=float)
         v = np.asarray(ball_v_m, dtype=float)
         if p.shape != (2,) or v.shape != (2,) or not np.all(np.isfinite(np.r_[p, v])):

@@ -280,7 +280,8 @@ def _check(level: LevelSpec) -> None:
     if not starts:
         fail("no start: the grid needs exactly one 'S'")
     if len(starts) > 1:
-        fail(f"{len(starts)} starts: the grid needs exactly one 'S' (second at column {starts[1][1] + 1})", starts[1][0])
+        second = starts[1]
+        fail(f"{len(starts)} starts: the grid needs exactly one 'S' (second at column {second[1] + 1})", second[0])
     if not level.goals:
         fail("no goal: the grid needs at least one 'G'")
     width, depth = level.size_m
@@ -296,4 +297,5 @@ def _check(level: LevelSpec) -> None:
             f"(diameter {2 * level.ball_radius * 1000:g} mm): use a larger cell or a smaller ball_radius"
         )
     if level.start not in distances_to_goal(level):
-        fail(f"unreachable goal: no path from the start (row {level.start[0]}) to a goal avoiding holes", level.start[0])
+        row = level.start[0]
+        fail(f"unreachable goal: no path from the start (row {row}) to a goal avoiding holes", row)

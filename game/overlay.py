@@ -26,6 +26,7 @@ from servo.camera import CameraIntrinsics
 #: Points nearer than this to the camera plane are not drawn (metres).
 NEAR = 0.01
 WALL_BGR = np.array([215.0, 190.0, 160.0])
+WALL_EDGE_BGR = (86.0, 76.0, 64.0)
 GOAL_BGR = (60, 200, 60)
 HOLE_BGR = (25, 20, 20)
 BALL_BGR = np.array([170.0, 170.0, 180.0])
@@ -118,7 +119,8 @@ def draw_maze(
     goals = []
     for cell in sorted(level.goals):
         x, y = cell_to_maze(level, cell)
-        goals.append([[x - s / 2, y - s / 2, 0], [x + s / 2, y - s / 2, 0], [x + s / 2, y + s / 2, 0], [x - s / 2, y + s / 2, 0]])
+        a, b = s / 2, -s / 2
+        goals.append([[x + b, y + b, 0], [x + a, y + b, 0], [x + a, y + a, 0], [x + b, y + a, 0]])
     if goals:
         layer = out.copy()
         uv = maze_to_image(M, intrinsics, np.array(goals)).reshape(-1, 4, 2)
@@ -152,7 +154,7 @@ def draw_maze(
     items.sort(key=lambda it: -it[0])
     for _, i in items:
         if i >= 0:
-            _fill(out, uv[i], tuple(float(c) for c in WALL_BGR * shade[i]), edge=tuple(float(c) for c in WALL_BGR * 0.4))
+            _fill(out, uv[i], tuple(float(c) for c in WALL_BGR * shade[i]), edge=WALL_EDGE_BGR)
         else:
             _draw_ball(out, M, intrinsics, centre, level.ball_radius)
     return out
@@ -198,4 +200,5 @@ def _draw_ball(image: np.ndarray, M: np.ndarray, intrinsics: CameraIntrinsics, c
         shade = BALL_BGR * (0.55 + 0.22 * k)
         off = (1.0 - frac) * 0.45 * radius
         cx, cy = int(round((u - off) * f)), int(round((v - off) * f))
-        cv2.circle(image, (cx, cy), max(1, int(round(radius * frac * f))), tuple(float(min(c, 255)) for c in shade), -1, cv2.LINE_AA, _SHIFT)
+        color = tuple(float(min(c, 255)) for c in shade)
+        cv2.circle(image, (cx, cy), max(1, int(round(radius * frac * f))), color, -1, cv2.LINE_AA, _SHIFT)

@@ -16,7 +16,8 @@ def test_generated_level_is_solvable_and_round_trips_through_toml(seed):
     spec = generate_level(seed, rows=2 + seed % 4, cols=3 + seed % 5, loops=seed % 3, holes=seed % 5)
     assert spec.start in distances_to_goal(spec)
     again = parse_level(level_to_toml(spec))
-    assert (again.grid, again.cell, again.ball_radius, again.name) == (spec.grid, spec.cell, spec.ball_radius, spec.name)
+    for field in ("grid", "cell", "ball_radius", "name"):
+        assert getattr(again, field) == getattr(spec, field)
 
 
 def test_generated_level_has_the_requested_size_and_holes():
