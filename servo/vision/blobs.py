@@ -18,7 +18,7 @@ Quality = 1 − rms / max_rms_px, in [0, 1]; below `min_quality` the track is lo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import combinations
 
 import cv2
@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from servo.camera import CameraIntrinsics
 from servo.vision.detection import Detection, check_image, check_intrinsics
+from servo.vision.refine import PlateTemplate, refine_plate_pose
 from servo.vision.pose import reprojection_rms, se3_from_rvec
 from servo.vision.targets import FourBlobTarget
 
@@ -131,11 +132,15 @@ class FourBlobTracker:
     max_rms_px: reprojection RMS (pixels) above which a pose is refused; typical 1.5.
     min_quality: quality below which the track is lost, in [0, 1]; typical 0.05.
     red_threshold: R − max(G, B) (grey levels) above which a blob is the red one; typical 40.
+    dense: refine the pose by aligning the whole plate's texture (ECC, `servo.vision.refine`);
+        off by default: the sub-pixel blob centres are already better (0.1° vs 0.4° on rendered views).
     """
 
     def __init__(self, target: FourBlobTarget = FourBlobTarget(), *, max_rms_px: float = 1.5,
-                 min_quality: float = 0.05, red_threshold: float = 40.0) -> None:
+                 min_quality: float = 0.05, red_threshold: float = 40.0, dense: bool = False) -> None:
         self.target = target
+        self.dense = dense
+        self._template = PlateTemplate(target.texture(400), target.plate_size, target.plate_size)
         self.max_rms_px = max_rms_px
         self.min_quality = min_quality
         self.red_threshold = red_threshold
@@ -149,6 +154,7 @@ class FourBlobTracker:
         """The target in `image` (H, W, 3) BGR uint8 (gray works, without the red cue)."""
         check_intrinsics(intrinsics)
         gray, bgr = check_image(image, intrinsics)
+        full_gray = gray
         prev = self._last
         offset = np.zeros(2)
         if prev is not None:
@@ -164,6 +170,10 @@ class FourBlobTracker:
         if result is None:
             self._last = None
             return Detection.not_found(stamp=stamp, lost=prev is not None)
+        if self.dense:
+            cMh = refine_plate_pose(self._template, full_gray, intrinsics.K, result.cMo)
+            if cMh is not None:
+                result = replace(result, cMo=cMh)
         self._last = result
         return result
 
