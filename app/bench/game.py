@@ -5,12 +5,14 @@
   ideal tray and auto-player);
 - `overlay_ms`: one `draw_maze` on a 320×240 image;
 - solve figures over `levels` generated levels (seeds 0…, 4×6 rooms, 2 loops, 2 holes, the CLI's
-  defaults) and over the shipped levels.
+  defaults) with the default ideal tray (lag 0.3 s), again with a slow tray (lag 1 s) and 1 mm
+  noise on the ball position the player sees, and over the shipped levels.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -23,7 +25,7 @@ def run(quick: bool) -> dict:
     from game.level import load_level
     from game.overlay import draw_maze
     from game.physics import BallPhysics
-    from game.solve import solve_level
+    from game.solve import SolveConfig, solve_level
     from servo.camera import CameraIntrinsics
 
     shipped = sorted((ASSETS_DIR / "levels").glob("*.toml"))
@@ -54,6 +56,12 @@ def run(quick: bool) -> dict:
     per_cell = np.array([r.sim_time_s / r.path_cells for r in solved]) if solved else np.array([np.nan])
     sim_total = sum(r.sim_time_s for r in results)
     wall_total = sum(r.wall_time_s for r in results)
+    hard = SolveConfig(lag=1.0, noise_m=0.001)
+    hard_results = [
+        solve_level(generate_level(seed, rows=4, cols=6, loops=2, holes=2), replace(hard, seed=seed))
+        for seed in range(count)
+    ]
+    hard_times = [r.sim_time_s for r in hard_results if r.solved] or [np.nan]
     shipped_results = [solve_level(load_level(p)) for p in shipped]
     return {
         "physics_rate_hz": ball.config.rate_hz,
@@ -68,6 +76,9 @@ def run(quick: bool) -> dict:
         "median_path_cells": int(np.median([r.path_cells for r in results])),
         "falls_total": sum(r.falls for r in results),
         "median_wall_time_per_solve_s": round(float(np.median([r.wall_time_s for r in results])), 3),
+        "lag_1s_noise_1mm_solve_rate": round(sum(r.solved for r in hard_results) / count, 3),
+        "lag_1s_noise_1mm_median_solve_time_s": round(float(np.median(hard_times)), 2),
+        "lag_1s_noise_1mm_falls_total": sum(r.falls for r in hard_results),
         "shipped_solved": sum(r.solved for r in shipped_results),
         "shipped_levels": len(shipped_results),
         "shipped_solve_times_s": [round(r.sim_time_s, 2) for r in shipped_results],
