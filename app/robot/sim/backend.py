@@ -36,7 +36,7 @@ from app.robot.romeo import ACTIVE_JOINTS, INTRINSICS, SIDES
 from app.robot.sim import scene
 from app.robot.sim.clock import SimClock
 from app.robot.sim.grasp import Grasps, link_pose
-from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture
+from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture, ready_posture
 from app.robot.sim.render import SceneRenderer
 from servo.camera import CameraIntrinsics
 
@@ -68,7 +68,8 @@ class SimConfig:
     realtime: bool = False
     """Pace the simulation to the wall clock (interactive); headless runs as fast as possible."""
     preset: Literal["maze", "grasp"] = "maze"
-    """"maze": the tray held in both hands (holding posture); "grasp": arms free, box and can in reach."""
+    """"maze": the tray held in both hands (holding posture); "grasp": arms free (`holding.ready_posture`),
+    looking at the box and the can on the table, in reach."""
     effort_scale: float = 4.0
     """Joint motor force cap = effort_scale × URDF effort limit (Romeo's geared joints are stiff)."""
 
@@ -134,6 +135,8 @@ class SimRobot(Robot):
         self._closed = False
         if config.preset == "maze":
             self._hold_tray()
+        else:
+            self._reset_joints(ready_posture())
         self._apply_command()
 
     # ------------------------------------------------------------------ scene set-up

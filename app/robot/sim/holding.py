@@ -41,6 +41,47 @@ def _dls(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
     return J.T @ np.linalg.solve(JJt + damping**2 * np.eye(JJt.shape[0]), e)
 
 
+def _look_at(model: RomeoModel, data, q: np.ndarray, P_t: np.ndarray) -> None:
+    """Move the gaze joints of q (in place) so that the left-eye optical axis passes through P_t (3,)."""
+    lo, hi = model.q_min(), model.q_max()
+    idx = model.indices(GAZE)
+    for _ in range(200):
+        model.forward(data, q)
+        cMt = model.tMf(data, CAMERA_FRAME["left"]).inverse()
+        X = cMt.act(P_t)
+        x, y, Z = X[0] / X[2], X[1] / X[2], X[2]
+        L = np.array([[-1 / Z, 0, x / Z, x * y, -(1 + x * x), y], [0, -1 / Z, y / Z, 1 + y * y, -x * y, -x]])
+        J = L @ model.frame_jacobian(data, CAMERA_FRAME["left"], GAZE, pin.LOCAL)
+        e = np.array([x, y])
+        # share the motion: neck and head pitch more than the eyes (keep the eyes near their centre)
+        W = np.diag([0.5, 1.0, 1.0, 0.2, 0.3, 0.6])
+        dq = -W @ _dls(J @ W, e, 0.02)
+        q[idx] = np.clip(q[idx] + dq, lo[idx] + 0.05, hi[idx] - 0.05)
+        if np.linalg.norm(e) < 1e-8:
+            break
+
+
+READY_ARMS = {"LShoulderPitch": 0.4, "LShoulderYaw": 0.7, "LElbowRoll": -0.9, "LElbowYaw": -0.4,
+              "RShoulderPitch": 0.4, "RShoulderYaw": -0.7, "RElbowRoll": 0.9, "RElbowYaw": 0.4}
+"""Arm joints (rad) of the grasp preset's start: hands above the table, out to the sides."""
+LOOK_AT_TABLE_t = np.array([0.40, 0.0, -0.25])
+"""Where the grasp preset's left eye looks at the start: between the box and the can (m, in t)."""
+
+
+@functools.lru_cache(maxsize=1)
+def _ready() -> tuple[tuple[str, float], ...]:
+    model = RomeoModel.build()
+    data = model.create_data()
+    q = model.q_from_dict({**READY_ARMS, **_GAZE_REST})
+    _look_at(model, data, q, LOOK_AT_TABLE_t)
+    return tuple(model.q_to_dict(q).items())
+
+
+def ready_posture() -> dict[str, float]:
+    """Joint positions (rad) by name of the grasp preset's start: `READY_ARMS`, gaze on the table."""
+    return dict(_ready())
+
+
 @functools.lru_cache(maxsize=4)
 def _solve(tMo_key: tuple[float, ...]) -> tuple[tuple[str, float], ...]:
     tMo = pin.SE3(pin.exp3(np.array(tMo_key[3:])), np.array(tMo_key[:3]))
@@ -67,21 +108,7 @@ def _solve(tMo_key: tuple[float, ...]) -> tuple[tuple[str, float], ...]:
             dq += N @ (0.2 * (mid[idx] - q[idx]) / (hi[idx] - lo[idx]))
             q[idx] = np.clip(q[idx] + 0.5 * dq, lo[idx] + ARM_MARGIN, hi[idx] - ARM_MARGIN)
     # gaze: the left-eye optical axis through the picture's centre
-    idx = model.indices(GAZE)
-    for _ in range(200):
-        model.forward(data, q)
-        cMt = model.tMf(data, CAMERA_FRAME["left"]).inverse()
-        X = cMt.act(tMo.translation + GAZE_OFFSET_t)
-        x, y, Z = X[0] / X[2], X[1] / X[2], X[2]
-        L = np.array([[-1 / Z, 0, x / Z, x * y, -(1 + x * x), y], [0, -1 / Z, y / Z, 1 + y * y, -x * y, -x]])
-        J = L @ model.frame_jacobian(data, CAMERA_FRAME["left"], GAZE, pin.LOCAL)
-        e = np.array([x, y])
-        # share the motion: neck and head pitch more than the eyes (keep the eyes near their centre)
-        W = np.diag([0.5, 1.0, 1.0, 0.2, 0.3, 0.6])
-        dq = -W @ _dls(J @ W, e, 0.02)
-        q[idx] = np.clip(q[idx] + dq, lo[idx] + 0.05, hi[idx] - 0.05)
-        if np.linalg.norm(e) < 1e-8:
-            break
+    _look_at(model, data, q, tMo.translation + GAZE_OFFSET_t)
     return tuple(model.q_to_dict(q).items())
 
 

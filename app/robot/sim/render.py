@@ -102,10 +102,12 @@ class PlaneLayer:
     """The lit texture (BGR uint8) and its successive halvings (cv2.pyrDown), finest first."""
     size_m: tuple[float, float]
     """Extent along x_p (columns) and y_p (rows) (m)."""
+    interpolation: int = cv2.INTER_LINEAR
+    """OpenCV interpolation of the warp (INTER_NEAREST is about twice as fast, for plain textures)."""
 
     @classmethod
-    def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float], *, normal_t=(0.0, 0.0, -1.0)
-                     ) -> PlaneLayer:
+    def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float], *, normal_t=(0.0, 0.0, -1.0),
+                     interpolation: int = cv2.INTER_LINEAR) -> PlaneLayer:
         """A layer of `texture` (BGR), lit once for a surface whose inward normal z_p is `normal_t` (in t).
 
         The lighting is baked in (AMBIENT + DIFFUSE·max(0, −z_p·l)): a tilted tray keeps the
@@ -115,7 +117,7 @@ class PlaneLayer:
         levels = [np.ascontiguousarray(cv2.convertScaleAbs(texture, alpha=shade))]
         while min(levels[-1].shape[:2]) > 32:
             levels.append(cv2.pyrDown(levels[-1]))
-        return cls(name=name, pyramid=tuple(levels), size_m=size_m)
+        return cls(name=name, pyramid=tuple(levels), size_m=size_m, interpolation=interpolation)
 
     def draw(self, cMp: pin.SE3, K: CameraIntrinsics, image: np.ndarray) -> bool:
         """Paint the plane over `image` (H, W, 3), in place. Returns False if it is out of view.
@@ -150,7 +152,7 @@ class PlaneLayer:
                 return False
             shift = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
             # BORDER_TRANSPARENT: only the pixels that fall inside the texture are written
-            cv2.warpPerspective(tex, shift @ Hm, (x1 - x0, y1 - y0), dst=image[y0:y1, x0:x1], flags=cv2.INTER_LINEAR,
+            cv2.warpPerspective(tex, shift @ Hm, (x1 - x0, y1 - y0), dst=image[y0:y1, x0:x1], flags=self.interpolation,
                                 borderMode=cv2.BORDER_TRANSPARENT)
             return True
         # part of the plane is behind the camera: keep only the rays that hit it in front
@@ -408,8 +410,9 @@ class SceneRenderer:
         grain = rng.normal(0.0, 6.0, (128, 128, 1))
         table = np.clip(cv2.resize(table[::4, ::4], (128, 128)) + grain, 0, 255).astype(np.uint8)
         self.layers = {
-            "floor": PlaneLayer.from_texture("floor", _checker(12, 384, (110, 110, 115), (150, 150, 155)), (3.0, 3.0)),
-            "table": PlaneLayer.from_texture("table", table, scene.TABLE_SIZE),
+            "floor": PlaneLayer.from_texture("floor", _checker(12, 384, (110, 110, 115), (150, 150, 155)), (3.0, 3.0),
+                                             interpolation=cv2.INTER_NEAREST),
+            "table": PlaneLayer.from_texture("table", table, scene.TABLE_SIZE, interpolation=cv2.INTER_NEAREST),
             "tray": PlaneLayer.from_texture("tray", top, top_size),
             "person": PlaneLayer.from_texture("person", _person_texture(), (scene.PERSON_SIZE, scene.PERSON_SIZE),
                                               normal_t=(1.0, 0.0, 0.0)),
