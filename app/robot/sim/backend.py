@@ -292,7 +292,7 @@ class SimRobot(Robot):
     def time(self) -> float:
         return self.clock.time()
 
-    def step_physics(self) -> None:
+    def step_physics(self, *, pace: bool = True) -> None:
         """One physics step (1/physics_hz s): hands, motors, contacts, grasps and their slip."""
         dt = self.clock.dt
         for side in SIDES:
@@ -303,11 +303,12 @@ class SimRobot(Robot):
                 self.grasps.close(side)
         p.stepSimulation(physicsClientId=self.physics.client)
         self.grasps.after_step()
-        self.clock.advance(1)
+        self.clock.advance(1, pace=pace)
 
     def step_frame(self) -> float:
         for _ in range(self.config.steps_per_frame):
-            self.step_physics()
+            self.step_physics(pace=False)
+        self.clock.advance(0)  # interactive: wait for the wall clock once per frame
         self._frame_index += 1
         return self.clock.time()
 

@@ -28,10 +28,13 @@ class SimClock:
         """Simulated time since start (s)."""
         return self.steps * self.dt
 
-    def advance(self, steps: int = 1) -> float:
-        """Count `steps` physics steps; interactive, wait until the wall clock catches up. Returns time()."""
+    def advance(self, steps: int = 1, *, pace: bool = True) -> float:
+        """Count `steps` physics steps; interactive (and pace), wait until the wall clock catches up.
+
+        Returns time(). Pass pace=False inside a camera frame and pace once at its end.
+        """
         self.steps += steps
-        if self.realtime:
+        if self.realtime and pace:
             now = time.perf_counter()
             if self._wall_start is None:
                 self._wall_start = now - self.time()

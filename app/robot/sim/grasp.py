@@ -16,6 +16,7 @@ that squeezes or stretches the tray instead of carrying it. Slip: a grasp whose 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -156,9 +157,10 @@ class Grasps:
             grasp = self.held[side]
             if grasp is None:
                 continue
-            wrench = np.asarray(p.getConstraintState(grasp.constraint, physicsClientId=c), dtype=float)
-            grasp.force, grasp.torque = wrench[:3], wrench[3:6] if wrench.size >= 6 else np.zeros(3)
-            if np.linalg.norm(grasp.force) > SLIP_FORCE or np.linalg.norm(grasp.torque) > SLIP_TORQUE:
+            w = p.getConstraintState(grasp.constraint, physicsClientId=c)
+            grasp.force = np.array(w[:3])
+            grasp.torque = np.array(w[3:6]) if len(w) >= 6 else np.zeros(3)
+            if math.hypot(*w[:3]) > SLIP_FORCE or (len(w) >= 6 and math.hypot(*w[3:6]) > SLIP_TORQUE):
                 grasp.over += 1
             else:
                 grasp.over = 0
@@ -167,10 +169,11 @@ class Grasps:
                 self.open(side)
         left, right = self.held["left"], self.held["right"]
         if left is not None and right is not None and left.body == right.body == "tray":
-            self.internal_force = float(np.linalg.norm(left.force - right.force) / 2)
+            self.internal_force = 0.5 * math.hypot(*(left.force - right.force))
         else:
             self.internal_force = 0.0
-        self.max_internal_force = max(self.max_internal_force, self.internal_force)
+        if self.internal_force > self.max_internal_force:
+            self.max_internal_force = self.internal_force
 
     def reset_max(self) -> None:
         """Restart the maximum internal force from the latest value."""

@@ -481,6 +481,7 @@ class SceneRenderer:
     def set_state(self, q: dict[str, float], hand_closure: dict[Side, float], poses: dict[str, pin.SE3]) -> None:
         """Pose the copies: joint positions by name, hand closure in [0, 1], tMo of "tray", "box", "can"."""
         c = self.client
+        poses = dict(poses)
         for name, value in q.items():
             j = self.joint_index.get(name)
             if j is not None:
