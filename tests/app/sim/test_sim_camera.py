@@ -83,3 +83,25 @@ def test_links_without_visuals_in_the_render_copy_are_never_seen_from_the_holdin
         full.close()
     hidden = {n for n in names if not render._is_visible_link(n)}
     assert names and not hidden, hidden
+
+
+def test_a_texel_of_a_plane_layer_lands_on_the_pixel_the_intrinsics_predict():
+    """The OpenCV-warped planes (tray top, table, …) follow the same camera model as TinyRenderer."""
+    import pinocchio as pin
+
+    from app.robot.romeo import LEFT_EYE_INTRINSICS as K
+    from app.robot.sim.render import PlaneLayer
+
+    texture = np.zeros((150, 200, 3), np.uint8)
+    texture[74:77, 139:142] = 255  # texel (140, 75), 3×3
+    layer = PlaneLayer.from_texture("dot", texture, (0.24, 0.18))
+    cMp = pin.SE3(pin.rpy.rpyToMatrix(0.5, -0.3, 0.2), np.array([0.02, -0.01, 0.4]))
+    image = np.zeros((K.height, K.width, 3), np.uint8)
+    assert layer.draw(cMp, K, image)
+    dot_p = np.array([(140 + 0.5) * 0.24 / 200 - 0.12, (75 + 0.5) * 0.18 / 150 - 0.09, 0.0])
+    predicted = K.project(cMp.act(dot_p))
+    grey = image[..., 1].astype(float)
+    v, u = np.nonzero(grey > 20)
+    w = grey[v, u]
+    measured = np.array([np.sum(u * w), np.sum(v * w)]) / w.sum()
+    assert np.linalg.norm(measured - predicted) <= 0.5, (measured, predicted)
