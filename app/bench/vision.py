@@ -10,7 +10,8 @@ as Romeo sees it; box and can: 10–50° elevation, any azimuth). For every targ
 - `NAME_detection_rate`: fraction of views where detection from scratch found it;
 - `NAME_pos_mm_median` / `_p95`, `NAME_rot_deg_median` / `_p95`: errors of the found poses
   (for the can, the angle between axes: rotation about its axis is not needed);
-- `NAME_in_range_*`: the same over the views at 0.3–0.5 m (the issue's bounds apply there);
+- `NAME_in_range_*`: the same (and the detection rate) over the views at 0.3–0.5 m (the issue's
+  bounds apply there);
 - `NAME_detect_ms_median`: one `update` from scratch; `NAME_track_ms_median`: one `update` that
   tracks, on the next frame (the camera moved by ≈ 2 mm and 0.5°);
 - `NAME_tracked_pos_mm_median`: error after that tracking step;
@@ -159,8 +160,10 @@ def _bench_target(name: str, make: Callable, scene: _Scene, body: str, view, n: 
     rng = np.random.default_rng(seed)
     tracker = make()
     found, pos, rot, pos_in, rot_in, det_ms, trk_ms, trk_pos = 0, [], [], [], [], [], [], []
+    n_in, found_in = 0, 0
     for i in range(n):
         d = 0.25 + 0.35 * (i + rng.uniform()) / n  # stratified over 0.25–0.6 m
+        n_in += 0.3 <= d <= 0.5
         cMo = _offcentre(rng, view(rng, d), d)
         img = scene.render(body, cMo, rng)
         tracker.reset()
@@ -176,6 +179,7 @@ def _bench_target(name: str, make: Callable, scene: _Scene, body: str, view, n: 
         pos.append(dt * 1000)
         rot.append(np.degrees(dr))
         if 0.3 <= d <= 0.5:
+            found_in += 1
             pos_in.append(dt * 1000)
             rot_in.append(np.degrees(dr))
         cMo2 = _nudge(rng, cMo)
@@ -192,7 +196,8 @@ def _bench_target(name: str, make: Callable, scene: _Scene, body: str, view, n: 
         tracker.reset()
         if tracker.update(scene.render(None, view(rng, d), rng), EYE).found:
             false_pos += 1
-    out = {f"{name}_detection_rate": round(found / n, 3)}
+    out = {f"{name}_detection_rate": round(found / n, 3),
+           f"{name}_in_range_detection_rate": round(found_in / max(n_in, 1), 3)}
     out |= _stats(f"{name}_pos", pos, "mm") | _stats(f"{name}_rot", rot, "deg")
     out |= _stats(f"{name}_in_range_pos", pos_in, "mm") | _stats(f"{name}_in_range_rot", rot_in, "deg")
     out[f"{name}_detect_ms_median"] = round(float(np.median(det_ms)), 3)

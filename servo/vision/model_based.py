@@ -86,10 +86,13 @@ class ModelTracker:
     min_inliers: fewest inlier matches to accept a pose; typical 10.
     min_quality: quality below which the track is lost, in [0, 1]; typical 0.3.
     n_track: corners followed per frame; typical 80.
+    view_keypoints: also take reference keypoints from views of the model ray-cast from 36
+        viewpoints on the upper half-sphere about z_o at 0.35 m (seen as at 320×240): they hold
+        the corner-on and curved appearances the flat textures miss (≈ 0.5 s at construction).
     """
 
     def __init__(self, surfaces: list[_Surface], extent_o: np.ndarray, *, min_inliers: int = 10,
-                 min_quality: float = 0.3, n_track: int = 80) -> None:
+                 min_quality: float = 0.3, n_track: int = 80, view_keypoints: bool = True) -> None:
         self.surfaces = surfaces
         self.extent_o = np.asarray(extent_o, float)
         self.min_inliers = min_inliers
@@ -113,6 +116,10 @@ class ModelTracker:
                     uv = ((np.array([kp.pt for kp in kps]) + 0.5) / [sx, sy] - 0.5) * 2 ** min(k, len(s.pyramid) - 1)
                     pts.append(_uv_to_o(s, uv, s.pyramid[0].shape[:2]))
                     descs.append(d)
+        if view_keypoints:
+            vp, vd = self._view_keypoints(ref_sift)
+            pts += vp
+            descs += vd
         if not descs:
             raise ServoError("the model's textures have no keypoints: it cannot be detected")
         self._ref_X = np.vstack(pts)
@@ -166,6 +173,36 @@ class ModelTracker:
             return Detection.not_found(stamp=stamp)
         return det
 
+    def _view_keypoints(self, ref_sift) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Keypoints (model points, descriptors) of the model ray-cast from viewpoints around it."""
+        cam = CameraIntrinsics(px=340.0, py=340.0, u0=160.0, v0=120.0, width=320, height=240)
+        blank = np.full((cam.height, cam.width), 128, np.uint8)
+        centre = self.extent_o.mean(axis=0)
+        pts, descs = [], []
+        for el in np.radians([10.0, 35.0, 60.0]):
+            for az in np.radians(np.arange(0.0, 360.0, 30.0)):
+                eye = centre + 0.35 * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+                cMo = _look_at(eye, centre, np.array([0.0, 0.0, 1.0]))
+                out = self._template(blank, cMo, cam, normalise=False)
+                if out is None:
+                    continue
+                tpl, mask, Xfull = out
+                x, y, bw, bh = cv2.boundingRect(mask)
+                x0, y0 = max(0, x - 8), max(0, y - 8)
+                x1, y1 = min(cam.width, x + bw + 8), min(cam.height, y + bh + 8)
+                kps, d = ref_sift.detectAndCompute(tpl[y0:y1, x0:x1], mask[y0:y1, x0:x1])
+                if d is None:
+                    continue
+                ij = np.rint(np.array([k.pt for k in kps]) + [x0, y0]).astype(int)
+                ij[:, 0] = ij[:, 0].clip(0, cam.width - 1)
+                ij[:, 1] = ij[:, 1].clip(0, cam.height - 1)
+                X = Xfull[ij[:, 1], ij[:, 0]]
+                keep = mask[ij[:, 1], ij[:, 0]] > 0
+                if keep.any():
+                    pts.append(X[keep])
+                    descs.append(d[keep])
+        return pts, descs
+
     # -- detection ----------------------------------------------------------------------------
     def _detect_pose(self, gray: np.ndarray, intrinsics: CameraIntrinsics) -> pin.SE3 | None:
         kps, desc = self._sift.detectAndCompute(gray, None)
@@ -188,7 +225,7 @@ class ModelTracker:
         return cMo
 
     # -- tracking -----------------------------------------------------------------------------
-    def _template(self, gray: np.ndarray, cMo: pin.SE3, intrinsics: CameraIntrinsics):
+    def _template(self, gray: np.ndarray, cMo: pin.SE3, intrinsics: CameraIntrinsics, normalise: bool = True):
         """Template (H, W) uint8, its valid mask, and model points map (H, W, 3) in the window."""
         h, w = gray.shape
         q = project(cMo, self.extent_o, intrinsics)
@@ -260,11 +297,14 @@ class ModelTracker:
         if valid.sum() < 100:
             return None
         roi = gray[y0:y1, x0:x1]
-        mu_a, sd_a = float(colour[valid].mean()), float(colour[valid].std()) + 1e-6
-        mu_b, sd_b = float(roi[valid].mean()), float(roi[valid].std()) + 1e-6
         tpl = gray.copy()
         patch = roi.astype(np.float32).copy()
-        patch[valid] = (colour[valid] - mu_a) * (sd_b / sd_a) + mu_b
+        if normalise:  # the template's brightness and contrast to the image's
+            mu_a, sd_a = float(colour[valid].mean()), float(colour[valid].std()) + 1e-6
+            mu_b, sd_b = float(roi[valid].mean()), float(roi[valid].std()) + 1e-6
+            patch[valid] = (colour[valid] - mu_a) * (sd_b / sd_a) + mu_b
+        else:
+            patch[valid] = colour[valid]
         tpl[y0:y1, x0:x1] = np.clip(patch, 0, 255).astype(np.uint8)
         mask = np.zeros((h, w), np.uint8)
         mask[y0:y1, x0:x1][valid] = 255
@@ -301,6 +341,15 @@ class ModelTracker:
         self._cMo = cMo
         return Detection(found=True, status=status, stamp=stamp, cMo=cMo,  # type: ignore[arg-type]
                          points=project(cMo, self.extent_o, intrinsics), quality=float(quality), rms_px=rms)
+
+
+def _look_at(eye_o: np.ndarray, target_o: np.ndarray, up_o: np.ndarray) -> pin.SE3:
+    """cMo of a camera at eye_o looking at target_o, image up toward up_o (all in o)."""
+    z = target_o - eye_o
+    z = z / np.linalg.norm(z)
+    x = np.cross(-up_o, z)
+    x = x / np.linalg.norm(x)
+    return pin.SE3(np.column_stack([x, np.cross(z, x), z]), eye_o).inverse()
 
 
 def axis_c(cMo: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
