@@ -54,6 +54,27 @@ def joint_vector(names: tuple[str, ...], positions: Mapping[str, float]) -> np.n
     return out
 
 
+def romeo_display_urdf(path: Path, keep: float = 0.2):
+    """Romeo's URDF (yourdfpy) for display, each mesh over 300 triangles decimated to `keep` of them.
+
+    The meshes have 108 k triangles; a browser without a GPU (software WebGL) redraws 22 k several
+    times faster. Decimation (quadric, `trimesh.Trimesh.simplify_quadric_decimation`) needs the
+    optional package fast-simplification; without it the full meshes are shown.
+    """
+    import yourdfpy
+
+    urdf = yourdfpy.URDF.load(str(path))
+    try:
+        import fast_simplification  # noqa: F401
+    except ImportError:
+        return urdf
+    geometry = urdf.scene.geometry
+    for name, mesh in list(geometry.items()):
+        if len(mesh.faces) > 300:
+            geometry[name] = mesh.simplify_quadric_decimation(percent=1.0 - keep)
+    return urdf
+
+
 class SceneView:
     """The 3-D scene of a viser server, updated from session snapshots (`update`)."""
 
@@ -75,7 +96,7 @@ class SceneView:
             from app.robot.description import romeo_urdf_path
 
             scene.add_frame("/romeo", show_axes=False, position=(0.0, 0.0, -TORSO_HEIGHT_ABOVE_BASE))
-            self.urdf = ViserUrdf(server, Path(romeo_urdf_path()), root_node_name="/romeo")
+            self.urdf = ViserUrdf(server, romeo_display_urdf(romeo_urdf_path()), root_node_name="/romeo")
             self._joint_names = self.urdf.get_actuated_joint_names()
         self.tray = scene.add_frame("/tray", show_axes=False, visible=False)
         scene.add_box("/tray/plate", dimensions=TRAY_SIZE, color=(170, 160, 150),
