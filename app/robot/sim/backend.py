@@ -1,7 +1,7 @@
 """`SimRobot`: Romeo simulated in PyBullet behind the `Robot` interface.
 
 Physics at `physics_hz` (240 Hz) in a DIRECT client (`scene.build_physics`), joints in velocity
-control (PyBullet motors, force capped at `effort_scale` × the URDF's effort limit), the left and
+control (PyBullet motors, force capped at the URDF's effort limits, × `effort_scale`), the left and
 right eye cameras rendered at `camera_hz` (15 frames/s) from their true optical frames
 (`render.SceneRenderer`), the control loop calling `step_frame()` once per camera frame, i.e.
 physics_hz / camera_hz physics steps. The controller gets the *believed* model and intrinsics
@@ -70,8 +70,9 @@ class SimConfig:
     preset: Literal["maze", "grasp"] = "maze"
     """"maze": the tray held in both hands (holding posture); "grasp": arms free (`holding.ready_posture`),
     looking at the box and the can on the table, in reach."""
-    effort_scale: float = 4.0
-    """Joint motor force cap = effort_scale × URDF effort limit (Romeo's geared joints are stiff)."""
+    effort_scale: float = 1.0
+    """Joint motor force cap = effort_scale × the URDF's effort limit (1: the URDF's; the light tray
+    needs no more: WristPitch's 0.6 N·m holds it)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_hz) and self.physics_hz >= 240):

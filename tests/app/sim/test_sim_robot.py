@@ -131,3 +131,21 @@ def test_closed_chain_stays_closed_under_consistent_motion_and_its_force_grows_w
     assert held_both == {"left": "tray", "right": "tray"} and not broken_both
     assert f_both < 5.0
     assert f_alone > 4 * f_both or broken_alone, (f_alone, f_both)
+
+
+def test_an_arm_moving_alone_long_enough_makes_the_tray_slip_out_of_its_hand():
+    sim = SimRobot(SimConfig(seed=0, preset="maze"))
+    try:
+        truth = sim.truth()
+        sim.step_frame()
+        for _ in range(30):  # 2 s at 4 cm/s: the left wrist would leave the tray 8 cm behind
+            chain, q_dot = _arm_velocities(sim, "left", np.array([0.0, 0.0, 0.04, 0.0, 0.0, 0.0]))
+            sim.set_joint_velocities(chain, q_dot)
+            sim.step_frame()
+            if truth.broken_grasps():
+                break
+        assert truth.broken_grasps() == [("left", "tray")]
+        assert truth.held() == {"left": None, "right": "tray"}  # it hangs from the other hand
+        assert truth.max_internal_force() > 10.0
+    finally:
+        sim.shutdown()
