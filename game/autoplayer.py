@@ -53,9 +53,10 @@ class PlayerConfig:
     """Planned deceleration before a turn (m/s², 0.05 … 1)."""
     k_v: float = 2.0
     """Gain of the speed loop along the corridor (1/s)."""
-    k_p: float = 10.0
-    """Stiffness of the centring across the corridor (1/s²)."""
-    k_d: float = 5.0
+    k_p: float = 3.0
+    """Stiffness of the centring across the corridor (1/s²). With a tray lag τ the centring loop
+    τ·s³ + s² + k_d·s + k_p is stable only while k_d > τ·k_p (Routh): the defaults allow τ < 1.3 s."""
+    k_d: float = 4.0
     """Damping across the corridor (1/s)."""
     lead: float = 0.5
     """Look-ahead (seconds) on the distance left, to absorb the tray's lag (0 … 2; about the lag's
