@@ -8,7 +8,7 @@ rotation. Aligning the whole plate's texture to the image uses every pixel inste
    pixels), from a copy pre-shrunk near the imaged scale (no aliasing);
 2. `cv2.findTransformECC` (Evangelidis & Psarakis, 2008: enhanced correlation coefficient,
    invariant to brightness and contrast) finds the homography G with image(G·x) ≈ template(x)
-   over the plate's pixels;
+   over the plate's pixels, first on smoothed images (a wider basin), then on sharp ones;
 3. the refined homography is G·H.
 """
 
@@ -59,7 +59,7 @@ class PlateTemplate:
         side_px = float(np.linalg.norm(q[1] - q[0]))
         level = 0
         for k, (img, _) in enumerate(self._levels):
-            if img.shape[1] >= 1.5 * side_px:
+            if img.shape[1] >= 1.0 * side_px:  # the coarsest level still finer than the image
                 level = k
         tex, S = self._levels[level]
         T = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], float)  # image → patch
@@ -74,9 +74,10 @@ class PlateTemplate:
         patch = gray[y0:y1, x0:x1].astype(np.float32)
         G = np.eye(3, dtype=np.float32)
         try:
-            _, G = cv2.findTransformECC(template, patch, G, cv2.MOTION_HOMOGRAPHY,
-                                        (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, iterations, eps),
-                                        mask, 1)
+            for gauss in (3, 1):  # smoothed first (wider basin), then sharp (no bias)
+                _, G = cv2.findTransformECC(template, patch, G, cv2.MOTION_HOMOGRAPHY,
+                                            (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, iterations, eps),
+                                            mask, gauss)
         except cv2.error:
             return None
         if not np.all(np.isfinite(G)):
