@@ -27,10 +27,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     which = p.add_mutually_exclusive_group()
     which.add_argument("--maze", metavar="FILE", help="level file (.toml), or the name of a shipped level")
     which.add_argument("--seed", type=int, metavar="N", help="play the level generated from seed N")
-    p.add_argument("--bias", choices=BIAS_PRESETS, default="none", help="calibration bias preset (default none)")
+    p.add_argument("--bias", choices=BIAS_PRESETS, default="paper", help="calibration bias preset (default paper: the paper's errors)")
     p.add_argument("--no-robot", action="store_true", help="ideal tray with a 0.3 s lag, no robot simulation")
     p.add_argument("--mode", choices=("auto", "human"), default="auto", help="who plays first (default auto: Romeo)")
     p.add_argument("--no-3d-robot", action="store_true", help="leave Romeo's meshes out of the 3-D view (faster page)")
+    p.add_argument("--scene-hz", type=float, default=10.0, metavar="HZ",
+                   help="update rate of the 3-D view (0.5 … 30 Hz, default 10; lower it for a browser without GPU)")
     p.set_defaults(run=run)
 
 
@@ -98,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
     session = app = None
     try:
         session = make_session(args)
-        app = MazeApp(session, host=args.host, port=args.port, show_robot=not args.no_3d_robot)
+        app = MazeApp(session, host=args.host, port=args.port, show_robot=not args.no_3d_robot,
+                      scene_rate_hz=args.scene_hz, initial_bias=args.bias)
         print(f"romeo-maze play: open {app.url}  (Ctrl-C to stop)", flush=True)
         while not stop.wait(0.5):
             pass

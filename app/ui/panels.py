@@ -1,10 +1,10 @@
 """The GUI controls of the maze page and the validation of every value they send.
 
-Layout (viser's control panel, top to bottom): the status readout; "Game" (mode: Romeo plays /
+Layout (viser's control panel, top to bottom): the status readout; Romeo's eye view; "Game" (mode: Romeo plays /
 You play, restart, pause, level, seed + "new random level", bias preset); "You play" (the tilt
 controls, see `app.ui.controls`: hold buttons ← ↑ ↓ → — each click holds its direction for
 0.5 s, re-armed by each further click —, a "Level" button that centres everything, two sliders
-in degrees, and the keys arrows / WASD); Romeo's eye view; the live plots.
+in degrees, and the keys arrows / WASD); the live plots.
 
 Every callback is wrapped by `guarded`: a bad value is ignored with a notification to the tab
 that sent it, and nothing a browser sends can raise in viser's threads. The callbacks go to an
@@ -88,9 +88,12 @@ class Panels:
     """The GUI handles of the page, wired to `actions`."""
 
     def __init__(self, server, actions: Actions, *, levels: Sequence[str], tilt_limit_deg: float,
-                 bias_presets: Sequence[str], initial_level: str | None, initial_seed: int = 1):
+                 bias_presets: Sequence[str], initial_level: str | None, initial_seed: int = 1,
+                 initial_bias: str | None = None):
         gui = server.gui
         self.status = gui.add_markdown("starting…")
+        with gui.add_folder("Romeo's eye"):
+            self.eye = gui.add_image(np.zeros((240, 320, 3), np.uint8), label=None, format="jpeg", jpeg_quality=80)
         with gui.add_folder("Game"):
             self.mode = gui.add_button_group("Mode", tuple(MODE_LABELS))
             self.restart = gui.add_button("Restart")
@@ -100,7 +103,8 @@ class Panels:
                                           initial_value=initial_level if initial_level in levels else level_options[0])
             self.seed = gui.add_number("Seed", int(initial_seed), min=0, max=SEED_MAX, step=1)
             self.random = gui.add_button("New random level")
-            self.bias = gui.add_dropdown("Bias preset", tuple(bias_presets), initial_value=bias_presets[0])
+            self.bias = gui.add_dropdown("Bias preset", tuple(bias_presets),
+                                         initial_value=initial_bias if initial_bias in bias_presets else bias_presets[0])
         with gui.add_folder("You play"):
             gui.add_markdown("Hold a direction (click again to keep it) or use the arrow keys / WASD; "
                              "the ball rolls that way in Romeo's view.")
@@ -110,8 +114,6 @@ class Panels:
             self.right = gui.add_slider("Roll right (deg)", -lim, lim, 0.5, 0.0)
             self.near = gui.add_slider("Roll toward Romeo (deg)", -lim, lim, 0.5, 0.0)
             self.readout = gui.add_markdown("")
-        with gui.add_folder("Romeo's eye"):
-            self.eye = gui.add_image(np.zeros((240, 320, 3), np.uint8), label=None, format="jpeg", jpeg_quality=80)
         self.plots_folder = gui.add_folder("Plots")
         self.keys = [gui.add_command(f"Roll {d} ({key})", hotkey=key) for key, d in KEYS.items()]
         self._wire(actions, levels)

@@ -7,7 +7,8 @@ controls, and any tab may steer. A display thread polls `session.snapshot()` ~30
 - the person's tilt (`app.ui.controls.TiltInput.desired`, clamped to ±`snapshot.tilt_limit`)
   sent to the session 30 times a second in "human" mode;
 - the readouts at 10 Hz and the plots at 4 Hz (rolling 20 s);
-- a win: its time recorded in the best-time file (`app.ui.best_times`), per level and player.
+- a win: its time recorded in the best-time file (`app.ui.best_times`), per level and player
+  ("human" or "auto"; a game in which the mode changed counts for neither).
 
 The arrow keys and WASD also move viser's 3-D camera; a small script sent to each page re-issues
 those key-downs under a code the camera ignores (`KEY_SCRIPT`), so they only steer the tray.
@@ -82,7 +83,8 @@ class MazeApp:
     """How often the display thread polls the session (s)."""
 
     def __init__(self, session: MazeSession, *, host: str = "127.0.0.1", port: int = 8080,
-                 show_robot: bool = True, best_times: BestTimes | None = None, scene_rate_hz: float = 10.0):
+                 show_robot: bool = True, best_times: BestTimes | None = None, scene_rate_hz: float = 10.0,
+                 initial_bias: str | None = None):
         import viser
         import viser._messages as vmsg
 
@@ -100,7 +102,7 @@ class MazeApp:
         self.server.gui.set_panel_label("romeo-maze")
         self.server.scene._websock_interface.queue_message(vmsg.RunJavascriptMessage(source=KEY_SCRIPT))
         self.panels = Panels(self.server, self, levels=tuple(self._levels), tilt_limit_deg=math.degrees(snap.tilt_limit),
-                             bias_presets=BIAS_PRESETS, initial_level=snap.level_key)
+                             bias_presets=BIAS_PRESETS, initial_level=snap.level_key, initial_bias=initial_bias)
         with self.panels.plots_folder:
             self.plots = Plots(self.server.gui)
         from app.control.ideal_session import _picture
@@ -111,6 +113,7 @@ class MazeApp:
         self.server.initial_camera.look_at = (0.35, 0.0, -0.1)
         self.frames_sent = 0
         self._recorded: set[tuple[str, float]] = set()
+        self._game_modes: dict[tuple[str, float], set[str]] = {}
         self._last_result = ""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="maze-ui", daemon=True)
@@ -192,16 +195,24 @@ class MazeApp:
                     log.exception("display update failed")
 
     def _record(self, snap: SessionSnapshot) -> float | None:
+        """Record a win once; a game counts for "human" only if the person played it from its start."""
         player = "human" if snap.mode == "human" else "auto"
         game = snap.game
+        start = next((e.stamp for e in reversed(game.events) if e.kind == "start"), None)
+        if start is not None and game.status == "playing":
+            self._game_modes.setdefault((snap.level_key, start), set()).add(snap.mode)
         if game.status == "won":
             goal = next((e for e in reversed(game.events) if e.kind == "goal"), None)
             if goal is not None and (snap.level_key, goal.stamp) not in self._recorded:
                 self._recorded.add((snap.level_key, goal.stamp))
-                new = self.best_times.record(snap.level_key, player, goal.elapsed)
-                who = "you" if player == "human" else "Romeo"
-                self._last_result = (f"**Goal!** {who}: {goal.elapsed:.2f} s, {game.falls} falls"
-                                     + (" — new best time!" if new else ""))
+                modes = self._game_modes.pop((snap.level_key, start), set()) | {snap.mode}
+                if len(modes) == 1:
+                    new = self.best_times.record(snap.level_key, player, goal.elapsed)
+                    who = "you" if player == "human" else "Romeo"
+                    note = " — new best time!" if new else ""
+                else:
+                    who, note = "you and Romeo", " (shared game: no best time)"
+                self._last_result = f"**Goal!** {who}: {goal.elapsed:.2f} s, {game.falls} falls{note}"
         best = self.best_times.best(snap.level_key, player)
         if best is None and snap.best_time_s is not None:
             best = snap.best_time_s

@@ -79,3 +79,28 @@ def test_eye_frames_are_sent_at_the_camera_rate(app):
     n0, t0 = app.frames_sent, time.monotonic()
     time.sleep(1.0)
     assert app.frames_sent - n0 >= 5
+
+
+@pytest.fixture()
+def human_app(tmp_path):
+    session = IdealSession(TINY, "tiny", config=IdealConfig(auto_restart_s=None), mode="human").start(realtime=True)
+    maze = MazeApp(session, port=free_port(), show_robot=False, best_times=BestTimes(tmp_path / "best.json"))
+    yield maze
+    maze.stop()
+    session.close()
+
+
+def test_a_persons_win_counts_as_their_best_time(human_app):
+    human_app.set_sliders(8.0, 0.0)  # roll right, to the goal
+    best = wait_for(lambda: human_app.best_times.best("tiny", "human"), timeout=15)
+    assert best > 0 and human_app.best_times.best("tiny", "auto") is None
+    wait_for(lambda: "you:" in human_app.panels.status.content, timeout=5)
+
+
+def test_a_game_shared_by_romeo_and_the_person_counts_for_neither(app):
+    wait_for(lambda: app.session.snapshot().game.status == "playing", timeout=5)
+    time.sleep(0.2)  # Romeo plays a little
+    app.set_mode("human")
+    app.set_sliders(8.0, 0.0)
+    wait_for(lambda: "shared game" in app.panels.status.content, timeout=15)
+    assert app.best_times.best("tiny", "human") is None and app.best_times.best("tiny", "auto") is None
