@@ -12,12 +12,13 @@ with its timestamp at `tray_rate_hz`, and the engine steps the physics at its ow
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from game.autoplayer import AutoPlayer, PlayerConfig
-from game.engine import GameEngine, tilted_pose
+from game.engine import GameEngine, GameState, tilted_pose
 from game.errors import GameError
 from game.gravity import Tilt
 from game.level import LevelSpec
@@ -102,8 +103,13 @@ def solve_level(
     *,
     player: PlayerConfig | None = None,
     physics: PhysicsConfig | None = None,
+    on_frame: Callable[[GameState, Tilt], None] | None = None,
 ) -> SolveResult:
-    """Play `level` with the auto-player on an ideal lagging tray until solved or the time limit."""
+    """Play `level` with the auto-player on an ideal lagging tray until solved or the time limit.
+
+    on_frame(state, tilt), if given, is called at each of the player's commands (and once at the
+    end) with the game state and the tray's current tilt, e.g. a `game.video.VideoRecorder`.
+    """
     config = SolveConfig() if config is None else config
     wall0 = time.perf_counter()
     engine = GameEngine(level, physics)
@@ -134,11 +140,15 @@ def solve_level(
                     ball_v_m = (ball_m - seen_p) / (engine.time - seen_t)
                 seen_p, seen_t = ball_m, engine.time
             command = np.array(auto.command(ball_m, ball_v_m))
+            if on_frame is not None:
+                on_frame(state, Tilt(*tilt))
         tilt += alpha * (command - tilt)
         max_tilt = max(max_tilt, float(np.max(np.abs(tilt))))
         engine.set_tray_pose(engine.time, tilted_pose(Tilt(*tilt)))
         state = engine.step(h)
         k += 1
+    if on_frame is not None:
+        on_frame(state, Tilt(*tilt))
     return SolveResult(
         level=level.name,
         solved=state.status == "won",

@@ -25,6 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lag", type=float, default=0.3, metavar="S", help="tray lag time constant (s, default 0.3)")
     p.add_argument("--tilt-limit", type=float, default=None, metavar="RAD", help="largest tilt per axis (rad)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="give up after S simulated seconds")
+    p.add_argument("--video", metavar="FILE", help="record the eye's view with the AR overlay (.mp4 or .avi, 15 fps)")
     gen = p.add_argument_group("generated levels (with --seed)")
     gen.add_argument("--rows", type=int, default=4, help="rooms along the tray's depth (default 4)")
     gen.add_argument("--cols", type=int, default=6, help="rooms along the tray's width (default 6)")
@@ -70,8 +71,20 @@ def run(args: argparse.Namespace) -> int:
         config = SolveConfig(lag=args.lag, time_limit_s=args.time_limit)
     except GameError as exc:  # a bad option value
         raise UsageError(str(exc)) from None
-    result = solve_level(level, config, player=player)
+    recorder = None
+    if args.video is not None:
+        from game.video import VideoRecorder
+
+        recorder = VideoRecorder(args.video, level)
+    try:
+        result = solve_level(level, config, player=player, on_frame=recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
     out = result.as_dict()
+    if recorder is not None:
+        out["video"] = str(args.video)
+        out["video_frames"] = recorder.frames
     if args.json:
         print(json.dumps(out))
     else:

@@ -50,6 +50,14 @@ def test_bad_level_file_exits_with_a_one_line_message_and_no_traceback(tmp_path,
     assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
+def test_game_only_solve_records_a_video(tmp_path):
+    video = tmp_path / "solve.mp4"
+    proc = _solve("--maze", "first_steps", "--game-only", "--json", "--video", str(video))
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert video.stat().st_size > 1000 and out["video_frames"] > 10
+
+
 def test_missing_level_lists_the_shipped_levels():
     proc = _solve("--maze", "nosuch", "--game-only")
     assert proc.returncode == 2 and "01_first_steps" in proc.stderr and "Traceback" not in proc.stderr
