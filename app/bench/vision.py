@@ -85,9 +85,16 @@ class _Scene:
         """tMh of the left hand target in the rendered posture."""
         if self.renderer is None:
             return pin.SE3(np.eye(3), TARGET_t)
-        poses = {"tray": AWAY, "box": AWAY, "can": AWAY}
-        self.renderer.set_state({}, {"left": 0.0, "right": 0.0}, poses)
-        return poses["plate_left"]
+        import pybullet as p
+
+        from app.robot.romeo import WRIST_FRAME
+        from app.robot.sim import scene
+
+        r = self.renderer
+        r.set_state({}, {"left": 0.0, "right": 0.0}, {"tray": AWAY, "box": AWAY, "can": AWAY})
+        state = p.getLinkState(r.robot, r.link_index[WRIST_FRAME["left"]], computeForwardKinematics=True,
+                               physicsClientId=r.client)
+        return scene.pybullet_to_se3(state[4], state[5]) * scene.HAND_TARGET_wMh["left"]
 
     def render(self, name: str, cMo: pin.SE3, rng: np.random.Generator) -> np.ndarray:
         """Image of target `name` ("plate_left", "tray", "box", "can", or None: nothing) at cMo."""
