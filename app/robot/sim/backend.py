@@ -192,13 +192,19 @@ class SimRobot(Robot):
         self.stop()
         return exc
 
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RobotError("the simulated robot is shut down; build a new SimRobot")
+
     def _names(self, names: Sequence[str]) -> tuple[str, ...]:
+        self._check_open()
         try:
             return check_names(names, self._joints, "joint")
         except RobotError as exc:
             raise self._fail(exc) from None
 
     def _camera(self, camera: str) -> str:
+        self._check_open()
         if camera not in _CAMERA_SIDE:
             raise self._fail(RobotError(f"unknown camera {camera!r}; accepted: {list(_CAMERA_SIDE)}"))
         return camera
@@ -284,6 +290,7 @@ class SimRobot(Robot):
             self._apply_command()
 
     def set_hand(self, side: Side, closed: bool) -> None:
+        self._check_open()
         side = self._side(side)
         self._closing[side] = bool(closed)
         if not closed:
@@ -307,6 +314,7 @@ class SimRobot(Robot):
         self.clock.advance(1, pace=pace)
 
     def step_frame(self) -> float:
+        self._check_open()
         for _ in range(self.config.steps_per_frame):
             self.step_physics(pace=False)
         self.clock.advance(0)  # interactive: wait for the wall clock once per frame

@@ -149,3 +149,14 @@ def test_an_arm_moving_alone_long_enough_makes_the_tray_slip_out_of_its_hand():
         assert truth.max_internal_force() > 10.0
     finally:
         sim.shutdown()
+
+
+def test_leaving_the_with_block_stops_and_releases_the_robot():
+    sim = SimRobot(SimConfig(seed=0, preset="grasp"))
+    with sim.start() as robot:
+        robot.set_joint_velocities(["NeckYaw"], [0.2])
+    assert _all_commands_zero(sim)
+    with pytest.raises(RobotError, match="shut down"):
+        sim.set_joint_velocities(["NeckYaw"], [0.2])
+    with pytest.raises(RobotError, match="shut down"):
+        sim.step_frame()
