@@ -25,6 +25,7 @@ from game.engine import EngineHandle as EngineHandle
 from game.engine import GameEngine as GameEngine
 from game.engine import GameEvent as GameEvent
 from game.engine import GameState as GameState
+from game.engine import desired_tray_pose as desired_tray_pose
 from game.engine import tilted_pose as tilted_pose
 from game.engine import tMm_FLAT as tMm_FLAT
 from game.errors import GameError as GameError

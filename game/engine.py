@@ -53,6 +53,17 @@ def tilted_pose(tilt: Tilt | tuple[float, float], tMm0: np.ndarray = tMm_FLAT) -
     return np.asarray(tMm0, dtype=float) @ M
 
 
+def desired_tray_pose(tMo0: Pose, tilt: Tilt | tuple[float, float], oMm: Pose | None = None) -> np.ndarray:
+    """tMo* (4, 4): the tray picture's desired pose, its start pose tMo0 tilted by `tilt` about the maze's centre.
+
+    tMo* = tMo0 · oMm · [mRm*(tilt) | 0] · oMm⁻¹, so that tMm* = tMo* · oMm = `tilted_pose(tilt, tMo0 · oMm)`.
+    oMm: the level's `LevelSpec.oMm` (None: identity). This is the target o* of the dual-arm PBVS.
+    """
+    tMo0 = as_matrix(tMo0)
+    oMm_ = np.eye(4) if oMm is None else as_matrix(oMm)
+    return tilted_pose(tilt, tMo0 @ oMm_) @ np.linalg.inv(oMm_)
+
+
 @dataclass(frozen=True, slots=True)
 class GameEvent:
     """Something that happened in the game, at simulation time `stamp` (seconds)."""

@@ -141,8 +141,10 @@ def level_to_toml(
     ball_radius: float | None = None,
 ) -> str:
     """The level format's TOML text of `level` (or of the given fields); `parse_level` reads it back."""
+    offset = None
     if level is not None:
         name, grid, cell, ball_radius = level.name, level.grid, level.cell, level.ball_radius
+        offset = level.offset if level.offset != (0.0, 0.0) else None
     if grid is None:
         raise GameError("level_to_toml needs a level or a grid")
     lines = [f"name = {_toml_string(name or 'unnamed')}"]
@@ -150,6 +152,8 @@ def level_to_toml(
         lines.append(f"cell = {float(cell)!r}   # metres per grid cell")
     if ball_radius is not None:
         lines.append(f"ball_radius = {float(ball_radius)!r}   # metres")
+    if offset is not None:
+        lines.append(f"offset = [{offset[0]!r}, {offset[1]!r}]   # metres: the grid's centre in the picture")
     lines.append('grid = """')
     lines.extend(grid)
     lines.append('"""')

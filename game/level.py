@@ -40,7 +40,7 @@ DEFAULT_BALL_RADIUS = 0.005
 
 WALL, FLOOR, START, GOAL, HOLE = "#", ".", "S", "G", "O"
 SYMBOLS = {WALL: "wall", FLOOR: "floor", START: "start", GOAL: "goal", HOLE: "hole"}
-KEYS = ("name", "cell", "ball_radius", "grid")
+KEYS = ("name", "cell", "ball_radius", "offset", "grid")
 
 Cell = tuple[int, int]
 """A grid cell (row, column), row 0 at the far edge."""
@@ -63,6 +63,8 @@ class LevelSpec:
     """Side of a square grid cell (metres)."""
     ball_radius: float
     """The ball's radius (metres); the ball's diameter must fit a one-cell corridor."""
+    offset: tuple[float, float] = (0.0, 0.0)
+    """Where the grid's centre lies in the picture frame o (x, y metres): oMm is this translation."""
     path: str | None = None
     """The file it was read from (for messages), or None."""
     grid_lines: tuple[int, ...] | None = field(default=None, compare=False)
@@ -70,6 +72,13 @@ class LevelSpec:
 
     def __post_init__(self) -> None:
         _check(self)
+
+    @property
+    def oMm(self) -> np.ndarray:
+        """The maze frame m in the picture frame o (4, 4): a translation by `offset` in the picture plane."""
+        M = np.eye(4)
+        M[:2, 3] = self.offset
+        return M
 
     @property
     def rows(self) -> int:
@@ -222,6 +231,16 @@ def parse_level(text: str, *, path: str | Path | None = None) -> LevelSpec:
                     line=line_of(key),
                 )
             numbers[key] = float(value)
+    offset = data.get("offset", [0.0, 0.0])
+    if (
+        not isinstance(offset, list)
+        or len(offset) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in offset)
+    ):
+        raise LevelError(
+            f"'offset' must be two numbers [x, y] in metres, got {offset!r}", path=path, line=line_of("offset")
+        )
+    offset = (float(offset[0]), float(offset[1]))
     if not rows:
         raise LevelError("the grid is empty", path=path, line=grid_line)
     width = len(rows[0])
@@ -230,13 +249,22 @@ def parse_level(text: str, *, path: str | Path | None = None) -> LevelSpec:
             raise LevelError(
                 f"ragged grid: this row has {len(row)} columns, the first row has {width}", path=path, line=line
             )
-    cell = numbers.get("cell", min(MAZE_AREA[0] / width, MAZE_AREA[1] / len(rows)))
+    room = (MAZE_AREA[0] - 2 * abs(offset[0]), MAZE_AREA[1] - 2 * abs(offset[1]))
+    if room[0] <= 0 or room[1] <= 0:
+        raise LevelError(
+            f"'offset' {list(offset)} puts the maze's centre off the tray's maze area "
+            f"({MAZE_AREA[0] * 1000:.0f}×{MAZE_AREA[1] * 1000:.0f} mm)",
+            path=path,
+            line=line_of("offset"),
+        )
+    cell = numbers.get("cell", min(room[0] / width, room[1] / len(rows)))
     ball_radius = numbers.get("ball_radius", min(DEFAULT_BALL_RADIUS, 0.35 * cell))
     return LevelSpec(
         name=name,
         grid=tuple(rows),
         cell=cell,
         ball_radius=ball_radius,
+        offset=offset,
         path=None if path is None else str(path),
         grid_lines=tuple(row_lines),
     )
@@ -285,10 +313,12 @@ def _check(level: LevelSpec) -> None:
     if not level.goals:
         fail("no goal: the grid needs at least one 'G'")
     width, depth = level.size_m
-    if width > MAZE_AREA[0] + 1e-9 or depth > MAZE_AREA[1] + 1e-9:
+    ox, oy = level.offset
+    if width + 2 * abs(ox) > MAZE_AREA[0] + 1e-9 or depth + 2 * abs(oy) > MAZE_AREA[1] + 1e-9:
+        shifted = f" shifted by ({ox * 1000:g}, {oy * 1000:g}) mm" if (ox, oy) != (0.0, 0.0) else ""
         fail(
             f"the maze is larger than the tray: {level.cols}×{level.rows} cells of {level.cell * 1000:g} mm "
-            f"= {width * 1000:.0f}×{depth * 1000:.0f} mm, the tray's maze area is "
+            f"= {width * 1000:.0f}×{depth * 1000:.0f} mm{shifted}, the tray's maze area is "
             f"{MAZE_AREA[0] * 1000:.0f}×{MAZE_AREA[1] * 1000:.0f} mm"
         )
     if 2 * level.ball_radius >= level.cell:

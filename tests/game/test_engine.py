@@ -146,3 +146,44 @@ def test_engine_thread_keeps_up_with_the_simulation_clock():
     state = engine.state()
     assert state.stamp == pytest.approx(12.0, abs=2 * engine.physics.config.dt)
     assert state.status == "won" and state.events[0].stamp == pytest.approx(10.0)
+
+
+def test_desired_tray_pose_tilts_the_picture_about_the_maze_centre():
+    from game.engine import desired_tray_pose
+    from game.gravity import gravity_in_maze
+
+    tMo0 = tMm_FLAT.copy()
+    oMm = np.eye(4)
+    oMm[:2, 3] = (0.02, -0.01)
+    tilt = Tilt(0.2, -0.1)
+    tMod = desired_tray_pose(tMo0, tilt, oMm)
+    tMmd = tMod @ oMm
+    np.testing.assert_allclose(tMmd[:3, 3], (tMo0 @ oMm)[:3, 3], atol=1e-12)  # the maze centre stays put
+    np.testing.assert_allclose(gravity_in_maze(tMmd), gravity_in_maze(tilted_pose(tilt)), atol=1e-12)
+
+
+def test_producer_thread_feeding_poses_while_the_engine_thread_runs():
+    level = parse_level(HOLE_ROW.replace("#S.O.G#", "#S...G#"))
+    engine = GameEngine(level)
+    clock = SimClock()
+    errors = []
+
+    def produce():
+        try:
+            for k in range(200):
+                engine.set_tray_pose(clock(), tilted_pose(Tilt(0.0, -0.02 - 0.0001 * k)))
+                clock.advance(0.01)
+                time.sleep(0.001)
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    with engine.start(clock):
+        producer = threading.Thread(target=produce)
+        producer.start()
+        producer.join()
+        deadline = time.monotonic() + 5.0
+        while engine.time < clock() - engine.physics.config.dt and time.monotonic() < deadline:
+            time.sleep(0.01)
+    assert not errors
+    state = engine.state()
+    assert state.status == "won" and state.falls == 0

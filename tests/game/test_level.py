@@ -127,3 +127,19 @@ def test_there_are_shipped_levels_of_increasing_difficulty():
     cells = [s.cell for s in specs]
     assert holes == sorted(holes) and holes[-1] > holes[0]
     assert cells[-1] < cells[0]
+
+
+def test_offset_shifts_the_maze_frame_in_the_picture():
+    spec = parse_level(FIRST_STEPS.replace("grid =", "offset = [0.02, -0.01]\ngrid ="))
+    np.testing.assert_allclose(spec.oMm[:3, 3], [0.02, -0.01, 0.0])
+    np.testing.assert_allclose(spec.oMm[:3, :3], np.eye(3))
+
+
+def test_offset_that_pushes_the_maze_off_the_tray_is_refused():
+    err = _error(FIRST_STEPS.replace("grid =", "offset = [0.1, 0.0]\ngrid ="))
+    assert "larger than the tray" in err.problem and "shifted by (100, 0) mm" in err.problem
+
+
+def test_offset_must_be_two_numbers():
+    err = _error(FIRST_STEPS.replace("grid =", "offset = [0.1]\ngrid ="))
+    assert err.line == 4 and "two numbers" in err.problem
