@@ -74,9 +74,10 @@ def make_session(args: argparse.Namespace) -> MazeSession:
     if session is None:
         from app.control.ideal_session import IdealSession
 
-        session = IdealSession(level, key)
+        session = IdealSession(level, key, mode=args.mode)
         session.set_bias(args.bias)
-    session.set_mode(args.mode)
+    else:
+        session.set_mode(args.mode)
     start = getattr(session, "start", None)
     if callable(start):
         start()
