@@ -39,7 +39,7 @@ class PlateTemplate:
                 break
             img = cv2.resize(img, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
 
-    def refine(self, gray: np.ndarray, H: np.ndarray, *, iterations: int = 15, eps: float = 1e-4,
+    def refine(self, gray: np.ndarray, H: np.ndarray, *, iterations: int = 40, eps: float = 1e-4,
                margin_px: int = 3) -> np.ndarray | None:
         """The refined homography (3×3, plate metres → pixels) of the plate in `gray`, or None.
 
