@@ -49,7 +49,7 @@ def run(quick: bool) -> dict:
         draw_maze(image, cMm, cam, level, np.zeros(2))
     overlay_ms = 1000 * (time.perf_counter() - t0) / reps
 
-    count = 10 if quick else 100
+    count = 5 if quick else 100
     results = [solve_level(generate_level(seed, rows=4, cols=6, loops=2, holes=2)) for seed in range(count)]
     solved = [r for r in results if r.solved]
     times = np.array([r.sim_time_s for r in solved]) if solved else np.array([np.nan])
