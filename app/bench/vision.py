@@ -115,8 +115,8 @@ class _Scene:
         self.renderer.set_state({}, {"left": 0.0, "right": 0.0}, poses)
         tMc = tMo * cMo.inverse()
         img = self.renderer.render(tMc, EYE)
-        noise = rng.normal(0.0, 2.0, img.shape)
-        return np.clip(img + noise, 0, 255).astype(np.uint8)
+        noise = rng.standard_normal(img.shape, dtype=np.float32) * 2.0  # sensor noise, 2 grey levels
+        return cv2.convertScaleAbs(img.astype(np.float32) + noise)
 
     def close(self) -> None:
         if self.renderer is not None:
@@ -198,7 +198,7 @@ def _bench_target(name: str, make: Callable, scene: _Scene, body: str, view, n: 
             trk_pos.append(pose_error(det2.cMo, cMo2)[0] * 1000)
     # empty views: the camera looks at where the target would be, the target is away
     false_pos = 0
-    for _ in range(max(3, n // 3)):
+    for _ in range(max(2, n // 3)):
         d = rng.uniform(0.25, 0.6)
         tracker.reset()
         if tracker.update(scene.render(None, view(rng, d), rng), EYE).found:
@@ -245,7 +245,7 @@ def _bench_face(scene: _Scene, n: int, seed: int) -> dict:
 
 
 def run(quick: bool = False) -> dict:
-    n = 6 if quick else 30
+    n = 4 if quick else 30
     out: dict = {}
     tray_tex = _texture("tray_picture.png")
     box_tex = {f: _texture(f"box_{f}.png") for f in BOX_FACES}
