@@ -9,7 +9,8 @@
         robot.set_joint_velocities(["LWristPitch"], [0.1])
         robot.step_frame()
 
-Modules: `scene` (layout, physics client), `render` (eye images), `holding` (tray-holding
+Modules: `scene` (layout, physics client), `render` (eye images; `layers`: camera model and OpenCV
+planes, `meshes`: light meshes for TinyRenderer), `holding` (tray-holding
 posture), `grasp` (constraints, internal force, slip), `clock`, `truth`, `backend` (SimRobot).
 """
 

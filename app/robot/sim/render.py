@@ -1,30 +1,20 @@
-"""Eye-camera images of the simulated scene: a z-buffered composite of two cheap renderers.
+"""Eye-camera images of the simulated scene: a depth-merged composite of two cheap renderers.
 
 PyBullet's TinyRenderer is a software rasteriser whose cost grows with the pixels it fills
 (a surface filling a 320×240 image costs ≈ 10 ms here). So the large planar surfaces — floor,
-table top, the tray's top face with its picture, the person's billboard — are drawn by OpenCV
-as perspective warps of their textures (`PlaneLayer`, one `cv2.warpPerspective` each, with a
-per-pixel depth Z = (n·t)/(n·K⁻¹[u v 1]ᵀ) from the plane equation), and TinyRenderer draws only
-the small things, in a second DIRECT client that holds visual copies only: the forearms, hands
-and fingers of the full derived URDF (every other link's visuals removed: they can never be seen
-from the eye in these scenes), the hand-target plates, the tray's handles and edges, the box
-faces and the can. The two are merged by depth: where TinyRenderer drew something, its depth is
-compared with the depth of the plane painted there, Z = (n·t)/(n·K⁻¹[u v 1]ᵀ).
-
-The camera: the projection matrix is built from the intrinsics (px, py, u0, v0), off-centre
-principal point included, so that a point X_c of the optical frame lands on the pixel
-`CameraIntrinsics.project(X_c)` (pixel centres at integer coordinates, OpenCV's convention):
-
-    P = [[2px/W, 0, 1 − 2(u0 + ½)/W, 0],
-         [0, 2py/H, 2(v0 + ½)/H − 1, 0],
-         [0, 0, −(f + n)/(f − n), −2fn/(f − n)],
-         [0, 0, −1, 0]]                         (OpenGL eye frame = optical frame with y, z flipped)
+table top, the tray's top face with its picture, the person's billboard — are painted by OpenCV,
+farthest first, as perspective warps of their textures (`layers.PlaneLayer`), and TinyRenderer
+draws only the small things, in a second DIRECT client that holds visual copies only: the
+forearms, hands and fingers of the derived URDF as light meshes (`meshes`; every other link's
+visuals removed: they can never be seen from the eye in these scenes), the hand-target plates,
+the tray's handles and edges, the box faces and the can; object groups out of view are hidden.
+The two are merged by depth: where TinyRenderer drew something, its depth is compared with the
+depth of the nearest plane along that ray. The camera model is in `layers` (`gl_projection`).
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -35,19 +25,24 @@ import pybullet as p
 from app.robot.description import romeo_urdf_text
 from app.robot.romeo import SIDES, WRIST_FRAME, Side
 from app.robot.sim import scene
+from app.robot.sim.layers import AMBIENT as AMBIENT
+from app.robot.sim.layers import DIFFUSE as DIFFUSE
+from app.robot.sim.layers import FAR as FAR
+from app.robot.sim.layers import LIGHT_DIRECTION_t as LIGHT_DIRECTION_t
+from app.robot.sim.layers import NEAR as NEAR
+from app.robot.sim.layers import PlaneLayer as PlaneLayer
+from app.robot.sim.layers import depth_from_buffer as depth_from_buffer
+from app.robot.sim.layers import gl_projection as gl_projection
+from app.robot.sim.layers import gl_view as gl_view
+from app.robot.sim.meshes import VISIBLE_LINK as VISIBLE_LINK
+from app.robot.sim.meshes import _is_visible_link as _is_visible_link
+from app.robot.sim.meshes import cylinder_shape, prism_shape, quad_shape, render_urdf_text, strip_shape
 from app.robot.sim.quiet import quiet_stdout
 from assets import ASSETS_DIR
 from servo.camera import CameraIntrinsics
 from servo.vision.targets import BOX_FACES, BoxModel, CanModel, hand_target
 
-NEAR, FAR = 0.02, 8.0
-"""Clipping planes of the eye cameras (m)."""
-LIGHT_DIRECTION_t = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
-"""Unit vector toward the light, in t (a sky light from above, slightly front-left)."""
-AMBIENT, DIFFUSE = 0.55, 0.45
-"""Lighting: brightness = AMBIENT + DIFFUSE · max(0, n·l) for every surface."""
 SKY_BGR = (200, 190, 180)
-
 """Background colour where no surface is hit (a pale wall)."""
 
 _GROUP_RADIUS = {"box": 0.075, "can": 0.075, "tray": 0.2, "plate_left": 0.03, "plate_right": 0.03}
@@ -56,136 +51,6 @@ _GROUP_RADIUS = {"box": 0.075, "can": 0.075, "tray": 0.2, "plate_left": 0.03, "p
 PAINTER_ORDER = ("floor", "table", "person", "tray")
 """Order the planar layers are painted in, farthest first: in these scenes none of them can hide
 a farther one in this list (the person stands behind the table, above its top)."""
-
-VISIBLE_LINK = {"LElbowYawLink", "LWristRollLink", "LWristYawLink", "l_wrist",
-                "RElbowYawLink", "RWristRollLink", "RWristYawLink", "r_wrist"}
-"""Links of the render copy that keep their visuals (plus every finger and thumb link)."""
-
-
-def _is_visible_link(name: str) -> bool:
-    return name in VISIBLE_LINK or name[1:].startswith(("Finger", "Thumb"))
-
-
-def gl_projection(K: CameraIntrinsics, near: float = NEAR, far: float = FAR) -> list[float]:
-    """OpenGL projection matrix (16 floats, column-major) of pinhole intrinsics (module docstring)."""
-    W, H = K.width, K.height
-    P = np.array([
-        [2 * K.px / W, 0.0, 1.0 - 2.0 * (K.u0 + 0.5) / W, 0.0],
-        [0.0, 2 * K.py / H, 2.0 * (K.v0 + 0.5) / H - 1.0, 0.0],
-        [0.0, 0.0, -(far + near) / (far - near), -2.0 * far * near / (far - near)],
-        [0.0, 0.0, -1.0, 0.0],
-    ])
-    return P.T.reshape(-1).tolist()
-
-
-def gl_view(tMc: pin.SE3) -> list[float]:
-    """OpenGL view matrix (16 floats, column-major) of an optical frame c posed at tMc."""
-    M = np.diag([1.0, -1.0, -1.0, 1.0]) @ tMc.inverse().homogeneous
-    return M.T.reshape(-1).tolist()
-
-
-def depth_from_buffer(d: np.ndarray, near: float = NEAR, far: float = FAR) -> np.ndarray:
-    """Metric depth Z (m) along the optical axis from OpenGL depth-buffer values d ∈ [0, 1]."""
-    return far * near / (far - (far - near) * d)
-
-
-@dataclass(frozen=True, slots=True)
-class PlaneLayer:
-    """A textured rectangle drawn by a perspective warp; frame p at its centre, z into the surface.
-
-    The texture's column axis is x_p, its row axis y_p; pixel (i, j) covers
-    x ∈ [i, i+1)·(w_m/W) − w_m/2 (same for y), as for the tray picture's frame o.
-    """
-
-    name: str
-    pyramid: tuple[np.ndarray, ...]
-    """The lit texture (BGR uint8) and its successive halvings (cv2.pyrDown), finest first."""
-    size_m: tuple[float, float]
-    """Extent along x_p (columns) and y_p (rows) (m)."""
-    interpolation: int = cv2.INTER_LINEAR
-    """OpenCV interpolation of the warp (INTER_NEAREST is about twice as fast, for plain textures)."""
-
-    @classmethod
-    def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float], *, normal_t=(0.0, 0.0, -1.0),
-                     interpolation: int = cv2.INTER_LINEAR) -> PlaneLayer:
-        """A layer of `texture` (BGR), lit once for a surface whose inward normal z_p is `normal_t` (in t).
-
-        The lighting is baked in (AMBIENT + DIFFUSE·max(0, −z_p·l)): a tilted tray keeps the
-        brightness it has flat (a few grey levels of difference at 0.3 rad).
-        """
-        shade = AMBIENT + DIFFUSE * max(0.0, float(-np.asarray(normal_t) @ LIGHT_DIRECTION_t))
-        levels = [np.ascontiguousarray(cv2.convertScaleAbs(texture, alpha=shade))]
-        while min(levels[-1].shape[:2]) > 32:
-            levels.append(cv2.pyrDown(levels[-1]))
-        return cls(name=name, pyramid=tuple(levels), size_m=size_m, interpolation=interpolation)
-
-    def draw(self, cMp: pin.SE3, K: CameraIntrinsics, image: np.ndarray) -> bool:
-        """Paint the plane over `image` (H, W, 3), in place. Returns False if it is out of view.
-
-        Painter's order (farthest first) is the caller's job.
-        """
-        R, t = cMp.rotation, cMp.translation
-        n = R[:, 2]
-        if float(n @ t) <= 1e-6:  # camera behind (or in) the plane: its visible side faces away
-            return False
-        # pick the pyramid level: about one texel per pixel at the plane's centre
-        px_per_m = K.px / max(float(t[2]), NEAR)
-        level = 0
-        w_px = self.pyramid[0].shape[1]
-        while level + 1 < len(self.pyramid) and w_px / 2 >= self.size_m[0] * px_per_m * 1.5:
-            level += 1
-            w_px /= 2
-        tex = self.pyramid[level]
-        rows, cols = tex.shape[:2]
-        sx, sy = self.size_m[0] / cols, self.size_m[1] / rows
-        S = np.array([[sx, 0.0, 0.5 * sx - self.size_m[0] / 2], [0.0, sy, 0.5 * sy - self.size_m[1] / 2], [0, 0, 1]])
-        Hm = K.K @ np.column_stack([R[:, 0], R[:, 1], t]) @ S
-        # region of interest: the projected rectangle's bounding box if it is all in front
-        w2, h2 = self.size_m[0] / 2, self.size_m[1] / 2
-        corners = R @ np.array([[-w2, -h2, 0], [w2, -h2, 0], [w2, h2, 0], [-w2, h2, 0]]).T + t[:, None]
-        if np.all(corners[2] > NEAR):
-            u = K.px * corners[0] / corners[2] + K.u0
-            v = K.py * corners[1] / corners[2] + K.v0
-            x0, x1 = max(0, int(np.floor(u.min()))), min(K.width, int(np.ceil(u.max())) + 1)
-            y0, y1 = max(0, int(np.floor(v.min()))), min(K.height, int(np.ceil(v.max())) + 1)
-            if x0 >= x1 or y0 >= y1:
-                return False
-            shift = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
-            # BORDER_TRANSPARENT: only the pixels that fall inside the texture are written
-            cv2.warpPerspective(tex, shift @ Hm, (x1 - x0, y1 - y0), dst=image[y0:y1, x0:x1], flags=self.interpolation,
-                                borderMode=cv2.BORDER_TRANSPARENT)
-            return True
-        # part of the plane is behind the camera: keep only the rays that hit it in front
-        warped = cv2.warpPerspective(np.dstack([tex, np.full(tex.shape[:2], 255, np.uint8)]), Hm,
-                                     (K.width, K.height), flags=cv2.INTER_LINEAR,
-                                     borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
-        xs = (np.arange(K.width) - K.u0) / K.px
-        ys = (np.arange(K.height) - K.v0) / K.py
-        mask = (warped[..., 3] > 127) & ((n[0] * xs[None, :] + n[1] * ys[:, None] + n[2]) > 1e-9)
-        np.copyto(image, warped[..., :3], where=mask[..., None])
-        return bool(mask.any())
-
-    def depth_at(self, cMp: pin.SE3, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Depth Z (m) where the rays of normalised coordinates (x, y) (N,) hit the rectangle; inf elsewhere."""
-        R, t = cMp.rotation, cMp.translation
-        n = R[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            Z = float(n @ t) / (n[0] * x + n[1] * y + n[2])
-        # point in the plane frame: R^T (Z·r − t)
-        P = np.stack([Z * x - t[0], Z * y - t[1], Z - t[2]])
-        px, py = R[:, 0] @ P, R[:, 1] @ P
-        inside = (Z > 0) & (np.abs(px) <= self.size_m[0] / 2) & (np.abs(py) <= self.size_m[1] / 2)
-        return np.where(inside, Z, np.inf)
-
-
-def _quad_shape(client: int, corners: np.ndarray, texture: int | None, rgba=(1, 1, 1, 1)) -> int:
-    """A visual shape: the quad (4, 3) TL, TR, BR, BL (texture pixel (0, 0) at TL), both faces."""
-    uvs = [[0, 1], [1, 1], [1, 0], [0, 0]]  # OpenGL: v = 0 is the texture's last row
-    n = np.cross(corners[1] - corners[0], corners[3] - corners[0])
-    n = -n / np.linalg.norm(n)  # toward the viewer of the textured side
-    shape = p.createVisualShape(p.GEOM_MESH, vertices=corners.tolist(), indices=[0, 2, 1, 0, 3, 2, 0, 1, 2, 0, 2, 3],
-                                uvs=uvs, normals=[n.tolist()] * 4, rgbaColor=list(rgba), physicsClientId=client)
-    return shape
 
 
 def _texture_file(image: np.ndarray, name: str) -> Path:
@@ -236,70 +101,6 @@ def _person_texture() -> np.ndarray:
     from skimage import data
 
     return cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2BGR)
-
-
-HULL_VERTICES = 32
-"""Vertices kept on each link's hull (farthest-point sampled): TinyRenderer's cost is per triangle."""
-
-
-def _coarse_hull(mesh, n: int):
-    """The convex hull of `n` of the mesh hull's vertices, chosen by farthest-point sampling."""
-    import trimesh
-
-    hull = mesh.convex_hull
-    points = np.asarray(hull.vertices)
-    if len(points) <= n:
-        return hull
-    chosen = [int(np.argmax(np.linalg.norm(points - points.mean(0), axis=1)))]
-    distance = np.linalg.norm(points - points[chosen[0]], axis=1)
-    for _ in range(n - 1):
-        k = int(np.argmax(distance))
-        chosen.append(k)
-        distance = np.minimum(distance, np.linalg.norm(points - points[k], axis=1))
-    return trimesh.convex.convex_hull(points[chosen])
-
-
-def hull_mesh(path: str, *, box: bool = False) -> Path:
-    """The convex hull (or, box=True, the oriented bounding box) of a mesh file, as an .obj in
-    the cache folder (made once, with trimesh).
-
-    Romeo's meshes have up to 32 000 triangles; their hulls a few hundred, which TinyRenderer
-    draws an order of magnitude faster; the finger phalanges (18 links) become boxes. At
-    0.3–0.5 m from the eye the difference is a few pixels on the fingers' concave sides.
-    """
-    import hashlib
-    import tempfile
-
-    import trimesh
-
-    source = Path(path)
-    digest = hashlib.sha256(f"{source.resolve()}:{source.stat().st_size}:{box}:{HULL_VERTICES}".encode()).hexdigest()[:12]
-    folder = Path(tempfile.gettempdir()) / "romeo-maze" / "hulls"
-    folder.mkdir(parents=True, exist_ok=True)
-    out = folder / f"{source.stem}-{digest}.obj"
-    if not out.is_file():
-        mesh = trimesh.load(str(source), force="mesh")
-        tmp = folder / f".{out.stem}.{id(mesh)}.obj"
-        simple = mesh.bounding_box_oriented if box else _coarse_hull(mesh, HULL_VERTICES)
-        simple.export(str(tmp))
-        tmp.replace(out)
-    return out
-
-
-def render_urdf_text() -> str:
-    """The derived URDF for the render client: no collisions, visuals only on `VISIBLE_LINK`s and
-    fingers, each mesh replaced by its convex hull (`hull_mesh`)."""
-    robot = ET.fromstring(romeo_urdf_text().split("\n", 2)[2])
-    for link in robot.findall("link"):
-        for collision in link.findall("collision"):
-            link.remove(collision)
-        if not _is_visible_link(link.get("name")):
-            for visual in link.findall("visual"):
-                link.remove(visual)
-        finger = link.get("name")[1:].startswith(("Finger", "Thumb"))
-        for mesh in link.iter("mesh"):
-            mesh.set("filename", str(hull_mesh(mesh.get("filename"), box=finger)))
-    return ET.tostring(robot, encoding="unicode")
 
 
 class SceneRenderer:
@@ -376,29 +177,29 @@ class SceneRenderer:
             half = target.plate_size / 2
             corners = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
             tex = self._texture(f"target-{target_kind}-{side}", target.texture(256))
-            self._add(f"plate_{side}", _quad_shape(c, corners, tex), I, tex)
+            self._add(f"plate_{side}", quad_shape(c, corners, tex), I, tex)
         # tray: handles and the four edges (the top face is a PlaneLayer)
         L, W, T = scene.TRAY_SIZE
         wood = [0.55, 0.37, 0.24, 1.0]
-        handle = self._prism_shape(scene.HANDLE_RADIUS, scene.HANDLE_LENGTH, 10, [0.25, 0.25, 0.28, 1.0])
+        handle = prism_shape(c, scene.HANDLE_RADIUS, scene.HANDLE_LENGTH, 10, [0.25, 0.25, 0.28, 1.0])
         along_x = pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.zeros(3))
         for side in SIDES:
             self._add("tray", handle, scene.tray_oMhandle(side) * along_x, rgba=[0.25, 0.25, 0.28, 1.0])
         corners = [np.array([-L / 2, -W / 2]), np.array([L / 2, -W / 2]), np.array([L / 2, W / 2]), np.array([-L / 2, W / 2])]
         for k in range(4):
             a, b = corners[k], corners[(k + 1) % 4]
-            self._add("tray", self._strip_shape(a, b, T, wood, segments=12), I, rgba=wood)
+            self._add("tray", strip_shape(c, a, b, T, wood, segments=12), I, rgba=wood)
         # box: one textured quad per face
         box = BoxModel(size=scene.BOX_SIZE)
         for face in BOX_FACES:
             image = _read_texture(f"box_{face}.png")
             tex = self._texture(f"box-{face}", image)
             corners = box.face_corners_o(face) * 0.999 + box.face_normal_o(face) * 1e-4
-            self._add("box", _quad_shape(c, corners, tex), I, tex)
+            self._add("box", quad_shape(c, corners, tex), I, tex)
         # can: a textured open cylinder and two lids
         can = CanModel(radius=scene.CAN_RADIUS, height=scene.CAN_HEIGHT)
         label = _read_texture("can_label.png")
-        self._add("can", self._cylinder_shape(can, 24), I, self._texture("can-label", label))
+        self._add("can", cylinder_shape(c, can, 24), I, self._texture("can-label", label))
         for z in (scene.CAN_HEIGHT / 2, -scene.CAN_HEIGHT / 2):
             lid = p.createVisualShape(p.GEOM_CYLINDER, radius=scene.CAN_RADIUS * 0.999, length=0.001,
                                       rgbaColor=[0.75, 0.75, 0.78, 1.0], physicsClientId=c)
@@ -430,54 +231,6 @@ class SceneRenderer:
             "person": pin.SE3(np.column_stack([x_p, np.cross(z_p, x_p), z_p]), np.array(scene.PERSON_POSITION)),
         }
 
-    def _prism_shape(self, radius: float, length: float, sides: int, rgba) -> int:
-        """A closed low-poly cylinder along z, centred (PyBullet's own cylinder has many more triangles)."""
-        vertices, normals, indices = [], [], []
-        for k in range(sides):
-            a = 2 * np.pi * k / sides
-            for z in (length / 2, -length / 2):
-                vertices.append([radius * np.cos(a), radius * np.sin(a), z])
-                normals.append([np.cos(a), np.sin(a), 0.0])
-        for k in range(sides):
-            i, j = 2 * k, 2 * ((k + 1) % sides)
-            indices += [i, i + 1, j + 1, i, j + 1, j]
-        for k in range(1, sides - 1):  # the two caps, as fans
-            indices += [0, 2 * k, 2 * (k + 1), 1, 2 * (k + 1) + 1, 2 * k + 1]
-        return p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
-                                   rgbaColor=list(rgba), physicsClientId=self.client)
-
-    def _strip_shape(self, a: np.ndarray, b: np.ndarray, height: float, rgba, segments: int) -> int:
-        """A vertical strip from (a, 0) to (b, 0) down to z = height (the tray's side), cut into
-        `segments` quads: TinyRenderer scans each triangle's screen bounding box, so a long thin
-        triangle costs as much as a large one."""
-        vertices, indices, normals = [], [], []
-        d = b - a
-        n = np.array([d[1], -d[0], 0.0]) / np.linalg.norm(d)  # outward for a counter-clockwise loop
-        for k in range(segments + 1):
-            xy = a + d * k / segments
-            vertices += [[xy[0], xy[1], 0.0], [xy[0], xy[1], height]]
-            normals += [n.tolist(), n.tolist()]
-        for k in range(segments):
-            i = 2 * k
-            indices += [i, i + 1, i + 3, i, i + 3, i + 2, i, i + 3, i + 1, i, i + 2, i + 3]
-        return p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
-                                   rgbaColor=list(rgba), physicsClientId=self.client)
-
-    def _cylinder_shape(self, can: CanModel, n: int) -> int:
-        vertices, uvs, normals, indices = [], [], [], []
-        for k in range(n + 1):
-            theta = 2 * np.pi * k / n
-            for z, v in ((can.height / 2, 1.0), (-can.height / 2, 0.0)):
-                vertices.append([can.radius * np.cos(theta), can.radius * np.sin(theta), z])
-                uvs.append([k / n, v])
-                normals.append([np.cos(theta), np.sin(theta), 0.0])
-        for k in range(n):
-            a, b, c2, d = 2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3
-            indices += [a, b, d, a, d, c2]
-        return p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, uvs=uvs, normals=normals,
-                                   physicsClientId=self.client)
-
-    # ------------------------------------------------------------------ rendering
     def set_state(self, q: dict[str, float], hand_closure: dict[Side, float], poses: dict[str, pin.SE3]) -> None:
         """Pose the copies: joint positions by name, hand closure in [0, 1], tMo of "tray", "box", "can"."""
         c = self.client
