@@ -1,11 +1,12 @@
 """The tray picture: detection from scratch, drift-free tracking, partial views, loss and re-detection."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from servo.vision.planar import PlanarTracker
 from servo.vision.pose import pose_error, project
-from servo.vision.render import look_at
+from servo.vision.render import TexturedPlane, look_at
 
 from .conftest import EYE, empty_views, render_view, view_pose
 
@@ -88,3 +89,31 @@ def test_biased_intrinsics_bias_the_pose_but_keep_the_track(tracker, tray_plane)
     det = tracker.update(img, EYE.with_bias(d_focal=20.0, d_principal=5.0))
     assert det.found
     assert 0.003 < pose_error(det.cMo, cMo)[0] < 0.05  # wrong calibration → a consistently wrong pose
+
+
+def test_tray_tracking_ignores_a_hand_passing_over_the_picture(tracker, tray_plane):
+    rng = np.random.default_rng(12)
+    tracker.reset()
+    hand = TexturedPlane.centred(np.full((40, 60, 3), (200, 205, 215), np.uint8), 0.09, 0.06)
+    cMo = look_at(np.array([0.0, 0.25, -0.3]))
+    for k in range(10):
+        # a pale hand 3 cm above the picture, sliding over a quarter of it
+        oMhand = pin.SE3(np.eye(3), np.array([-0.12 + 0.02 * k, 0.03, -0.03]))
+        det = tracker.update(render_view([(cMo, tray_plane), (cMo * oMhand, hand)], rng), EYE, k / 15)
+        assert det.found and det.status == ("detected" if k == 0 else "tracked")
+        dt, dr = pose_error(det.cMo, cMo)
+        assert dt < 0.003 and np.degrees(dr) < 1.5
+        assert det.quality < 1.0 or k == 0  # the covered points are outliers or dropped
+
+
+def test_tray_tracking_follows_the_tray_tilting_as_in_the_game(tracker, tray_plane):
+    rng = np.random.default_rng(13)
+    tracker.reset()
+    cMo0 = look_at(np.array([0.0, 0.27, -0.28]))
+    for k in range(20):
+        tilt = pin.SE3(pin.exp3(np.radians([8 * np.sin(k / 3), 6 * np.cos(k / 4), 0.0])), np.zeros(3))
+        cMo = cMo0 * tilt
+        det = tracker.update(render_view([(cMo, tray_plane)], rng), EYE, k / 15)
+        assert det.found
+        dt, dr = pose_error(det.cMo, cMo)
+        assert dt < 0.002 and np.degrees(dr) < 0.5
