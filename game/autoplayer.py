@@ -34,7 +34,7 @@ import numpy as np
 
 from game.errors import GameError
 from game.gravity import G, ROLLING_FACTOR, Tilt, tilt_for_acceleration
-from game.level import WALL, HOLE, Cell, LevelSpec, cell_to_maze, maze_to_cell, neighbours
+from game.level import GOAL, HOLE, WALL, Cell, LevelSpec, cell_to_maze, maze_to_cell, neighbours
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -88,17 +88,16 @@ class PlayerConfig:
 
 
 class AutoPlayer:
-    """Plans a level's route once and, per call, returns the tilt that moves the ball along it."""
+    """Plans a level's route once and, per call, returns the tilt that moves the ball along it.
+
+    It keeps no state between calls (the route is a look-up from the ball's cell), so it needs no
+    reset after a fall or a restart.
+    """
 
     def __init__(self, level: LevelSpec, config: PlayerConfig | None = None):
         self.level = level
         self.config = PlayerConfig() if config is None else config
         self.cost, self.next_hop = self._plan()
-        self._target: Cell | None = None
-
-    def reset(self) -> None:
-        """Forget the current corridor (after a restart)."""
-        self._target = None
 
     # --- planning -----------------------------------------------------------------------------
     def _near_hole(self, cell: Cell) -> bool:
@@ -164,15 +163,14 @@ class AutoPlayer:
         end = 1
         while end + 1 < len(path) and tuple(np.subtract(path[end + 1], path[end])) == tuple(d_rc):
             end += 1
-        # If the ball has not yet reached the centre line of its cell's corridor turn, hold the turn.
         start_c = cell_to_maze(level, path[0])
         d = np.array([d_rc[1], d_rc[0]], dtype=float)  # (row, col) step → (x, y) direction
         n = np.array([-d[1], d[0]])
         corner = cell_to_maze(level, path[end])
-        near_hole = any(self._near_hole(c) for c in path[: end + 1]) or self._near_hole(path[end])
+        near_hole = any(self._near_hole(c) for c in path[: end + 1])
         v_cruise = cfg.v_max_near_hole if near_hole else cfg.v_max
         beyond = tuple(np.add(path[end], d_rc))
-        if level.symbol(path[end]) == "G" and end == len(path) - 1:
+        if level.symbol(path[end]) == GOAL and end == len(path) - 1:
             v_end = v_cruise
         elif level.symbol(beyond) == WALL:
             v_end = min(cfg.v_wall, v_cruise)
@@ -187,8 +185,8 @@ class AutoPlayer:
             v_star = -min(v_cruise, np.sqrt(2 * cfg.a_brake * -dist))
         e_n = float((p - start_c) @ n)
         v_n = float(v @ n)
-        # Take the turn only once the ball is close to the line of the new corridor; until then
-        # hold it on the previous corridor's axis (its across-error here is e_n).
+        # Take the turn only once the ball is close to the new corridor's centre line (|e_n| small);
+        # until then hold it at its cell's centre.
         if abs(e_n) > cfg.turn_tolerance * s:
             a_d = cfg.k_p * float((start_c - p) @ d) - cfg.k_d * v_along
         else:

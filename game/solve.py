@@ -122,16 +122,12 @@ def solve_level(
     command = np.zeros(2)
     max_tilt = 0.0
     state = engine.state()
-    falls_seen = 0
     k = 0
     rng = np.random.default_rng(config.seed)
     seen_p, seen_t = None, 0.0
     engine.set_tray_pose(0.0, tilted_pose(Tilt(0.0, 0.0)))
     while state.status != "won" and engine.time < limit:
         if k % per_command == 0:
-            if state.falls != falls_seen:
-                falls_seen = state.falls
-                auto.reset()
             ball_m, ball_v_m = state.ball_m, state.ball_v_m
             if config.noise_m > 0:
                 # The player sees a noisy position and differentiates it, as a tracker would.
