@@ -145,10 +145,21 @@ class FourBlobTracker:
         self.min_quality = min_quality
         self.red_threshold = red_threshold
         self._last: Detection | None = None
+        self._prior: pin.SE3 | None = None
 
     def reset(self) -> None:
         """Forget the track."""
         self._last = None
+
+    def set_prior(self, cMh: pin.SE3 | None) -> None:
+        """A predicted cMh (e.g. from the arm's kinematics) for detections from scratch.
+
+        A small planar target seen at 320×240 has two nearly equally good poses (IPPE's two
+        solutions, mirror images about the line of sight); without a track the lower reprojection
+        error picks one, which is wrong on a few percent of views. With a prior, the solution
+        nearest to it is kept. The prior stays until replaced (None removes it).
+        """
+        self._prior = cMh
 
     def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
         """The target in `image` (H, W, 3) BGR uint8 (gray works, without the red cue)."""
@@ -166,7 +177,8 @@ class FourBlobTracker:
             gray = gray[y0:y1, x0:x1]
             bgr = bgr[y0:y1, x0:x1] if bgr is not None else None
             offset = np.array([x0, y0], float)
-        result = self._detect(gray, bgr, offset, intrinsics, prev.cMo if prev is not None else None, stamp)
+        result = self._detect(gray, bgr, offset, intrinsics, prev.cMo if prev is not None else None, stamp,
+                              prior=self._prior)
         if result is None:
             self._last = None
             return Detection.not_found(stamp=stamp, lost=prev is not None)
@@ -177,7 +189,9 @@ class FourBlobTracker:
         self._last = result
         return result
 
-    def _detect(self, gray, bgr, offset, intrinsics, guess, stamp) -> Detection | None:
+    def _detect(self, gray, bgr, offset, intrinsics, guess, stamp, prior=None) -> Detection | None:
+        tracked = guess is not None
+        guess = guess if guess is not None else prior
         blobs = find_dark_blobs(gray, bgr)
         if bgr is None and blobs:
             # no colour: the red blob is dark in grey too; try each blob as the first
@@ -216,7 +230,7 @@ class FourBlobTracker:
         quality = float(np.clip(1 - rms / self.max_rms_px, 0, 1))
         if quality < self.min_quality:
             return None
-        return Detection(found=True, status="tracked" if guess is not None else "detected", stamp=stamp,
+        return Detection(found=True, status="tracked" if tracked else "detected", stamp=stamp,
                          cMo=cMh, points=uv, quality=quality, rms_px=rms)
 
 

@@ -61,10 +61,21 @@ class ArucoTracker:
         self._detector = _detector(target.dictionary)
         self._cells = self._detector.getDictionary().markerSize + 2
         self._last: Detection | None = None
+        self._prior: pin.SE3 | None = None
 
     def reset(self) -> None:
         """Forget the track."""
         self._last = None
+
+    def set_prior(self, cMh: pin.SE3 | None) -> None:
+        """A predicted cMh (e.g. from the arm's kinematics) for detections from scratch.
+
+        A small planar target seen at 320×240 has two nearly equally good poses (IPPE's two
+        solutions, mirror images about the line of sight); without a track the lower reprojection
+        error picks one, which is wrong on a few percent of views. With a prior, the solution
+        nearest to it is kept. The prior stays until replaced (None removes it).
+        """
+        self._prior = cMh
 
     def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
         """The marker in `image` (H, W, 3) BGR or (H, W) gray uint8."""
@@ -81,7 +92,8 @@ class ArucoTracker:
             x1, y1 = np.ceil(P.max(axis=0) + m).astype(int)
             gray = gray[y0:y1, x0:x1]
             offset = np.array([x0, y0], float)
-        result = self._detect(gray, offset, intrinsics, prev.cMo if prev is not None else None, stamp)
+        result = self._detect(gray, offset, intrinsics, prev.cMo if prev is not None else None, stamp,
+                              prior=self._prior)
         if result is None:
             self._last = None
             return Detection.not_found(stamp=stamp, lost=prev is not None)
@@ -92,7 +104,9 @@ class ArucoTracker:
         self._last = result
         return result
 
-    def _detect(self, gray, offset, intrinsics, guess, stamp) -> Detection | None:
+    def _detect(self, gray, offset, intrinsics, guess, stamp, prior=None) -> Detection | None:
+        tracked = guess is not None
+        guess = guess if guess is not None else prior
         if min(gray.shape) < 8:
             return None
         corners, ids, _ = self._detector.detectMarkers(gray)
@@ -131,7 +145,7 @@ class ArucoTracker:
         quality = float(np.clip(1 - rms / self.max_rms_px, 0, 1))
         if quality < self.min_quality:
             return None
-        return Detection(found=True, status="tracked" if guess is not None else "detected", stamp=stamp,
+        return Detection(found=True, status="tracked" if tracked else "detected", stamp=stamp,
                          cMo=cMh, points=uv, quality=quality, rms_px=rms)
 
 

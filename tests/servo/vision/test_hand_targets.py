@@ -93,3 +93,17 @@ def test_tracking_follows_a_moving_hand_target_with_the_right_ipe_solution():
 @pytest.mark.parametrize("kind", KINDS)
 def test_hand_trackers_follow_the_tracker_protocol(kind):
     assert isinstance(KINDS[kind][0](), Tracker)
+
+
+def test_a_kinematic_prior_picks_the_right_one_of_the_two_planar_poses():
+    # a far, nearly frontal view where the lower reprojection error picks the mirror pose
+    rng = np.random.default_rng(20)
+    cMh = view_pose(rng, distance=(0.45, 0.6), tilt_deg=(5, 25))
+    img = render_view([(cMh, plate("aruco"))], rng)
+    tracker = KINDS["aruco"][0]()
+    assert np.degrees(pose_error(tracker.update(img, EYE).cMo, cMh)[1]) > 10
+    prior = cMh * pin.exp6(pin.Motion(np.array([0.01, -0.01, 0.02, 0.05, -0.05, 0.03])))  # 2 cm, 4° off
+    tracker.reset()
+    tracker.set_prior(prior)
+    det = tracker.update(img, EYE)
+    assert det.status == "detected" and np.degrees(pose_error(det.cMo, cMh)[1]) < 2.0
