@@ -134,7 +134,7 @@ def flat_pose(tMo: pin.SE3) -> pin.SE3:
 
 
 def tilted(tMo_start: pin.SE3, tilt: Tilt) -> pin.SE3:
-    """tMo* = tMo_start · [mRm*(tilt) | 0]: the start pose tilted about its own axes (oMm = identity)."""
+    """tMo* = tMo_start · [mRm*(tilt) | 0]: the start pose tilted about its own axes (oRm = I)."""
     return tMo_start * pin.SE3(tilt_rotation(tilt), np.zeros(3))
 
 
@@ -389,7 +389,7 @@ class MazeDemo:
             return
         if self.phase == "play" and self.game_thread is not None and not self.paused:
             self.game_clock += self._dt
-            tMm = self.tMo.homogeneous  # oMm = identity: the maze is centred on the picture
+            tMm = self.tMo.homogeneous @ self.level.oMm  # the maze registered to the tracked picture
             self.game_state = self.game_thread.advance(self.game_clock, tMm)
             if self.game_state.status == "won":
                 self.phase = "won"

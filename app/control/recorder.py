@@ -149,5 +149,5 @@ def ar_view(image: np.ndarray, demo) -> np.ndarray:
     if demo.cMo is not None:
         game = demo.game_state
         ball = game.ball_m if game is not None and demo.phase in ("play", "won", "returning", "done") else None
-        out = draw_maze(out, demo.cMo, demo.intrinsics, demo.level, ball)
+        out = draw_maze(out, demo.cMo.homogeneous @ demo.level.oMm, demo.intrinsics, demo.level, ball)
     return out
