@@ -117,3 +117,16 @@ def test_tray_tracking_follows_the_tray_tilting_as_in_the_game(tracker, tray_pla
         assert det.found
         dt, dr = pose_error(det.cMo, cMo)
         assert dt < 0.002 and np.degrees(dr) < 0.5
+
+
+def test_tray_is_detected_from_scratch_with_only_a_third_in_view(tracker, tray_plane):
+    rng = np.random.default_rng(0)
+    a, d = np.radians(45), 0.35
+    target = np.array([0.22, 0.0, 0.0])
+    cMo = look_at(target + d * np.array([0, np.sin(a), -np.cos(a)]), target)
+    assert visible_fraction(cMo) < 0.34
+    tracker.reset()
+    det = tracker.update(render_view([(cMo, tray_plane)], rng), EYE)
+    assert det.found and det.status == "detected"
+    dt, dr = pose_error(det.cMo, cMo)
+    assert dt < 0.003 and np.degrees(dr) < 1.5
