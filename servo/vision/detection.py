@@ -56,6 +56,11 @@ class Detection:
     area_px: float = 0.0
     """Image area of the target (pixels²) where meaningful (colour blob, face), else 0."""
 
+    def __post_init__(self) -> None:
+        points = np.array(self.points, dtype=float).reshape(-1, 2)
+        points.flags.writeable = False  # a frozen result shared across threads stays unchanged
+        object.__setattr__(self, "points", points)
+
     @classmethod
     def not_found(cls, *, stamp: float = 0.0, lost: bool = False) -> Detection:
         """An empty result: `status="lost"` if a track was just lost, else `"not_found"`."""
