@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
+import cv2
 import numpy as np
 import pinocchio as pin
 import pybullet as p
@@ -243,10 +244,24 @@ class SimRobot(Robot):
         self.renderer.set_state(self._true_q(), dict(self._closure), poses)
         image = self.renderer.render(self._true_tMc(camera), self._true_intrinsics[camera])
         if self.config.image_noise_std > 0:
-            noise = self._rng.normal(0.0, self.config.image_noise_std, image.shape)
-            image = np.clip(image + noise, 0, 255).astype(np.uint8)
+            # Gaussian pixel noise, drawn from a seeded bank of noise images (drawing 230 k normal
+            # samples per frame would cost more than the render): one bank image per frame, chosen
+            # by the seeded generator, added with saturation.
+            bank = self._noise_bank(image.shape)
+            noise = bank[int(self._rng.integers(len(bank)))]
+            image = cv2.add(image, noise, dtype=cv2.CV_8U)
         image.flags.writeable = False
         return image
+
+    _NOISE_BANK_SIZE = 32
+
+    def _noise_bank(self, shape: tuple[int, ...]) -> np.ndarray:
+        bank = getattr(self, "_noise", None)
+        if bank is None or bank.shape[1:] != shape:
+            bank = self._rng.standard_normal((self._NOISE_BANK_SIZE, *shape), dtype=np.float32)
+            bank *= self.config.image_noise_std
+            self._noise = bank
+        return bank
 
     def _capture(self, camera: str) -> Frame:
         """The image of the current state, rendered once per frame index."""
