@@ -162,7 +162,11 @@ class FourBlobTracker:
         self._prior = cMh
 
     def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
-        """The target in `image` (H, W, 3) BGR uint8 (gray works, without the red cue)."""
+        """The target in `image` (H, W, 3) BGR uint8.
+
+        A gray (H, W) image works too, but without the red cue the turn about the plate normal is
+        ambiguous by 90° steps: only a track or `set_prior` then tells them apart.
+        """
         check_intrinsics(intrinsics)
         gray, bgr = check_image(image, intrinsics)
         full_gray = gray
