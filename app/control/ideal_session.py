@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -170,6 +170,8 @@ class IdealSession(MazeSession):
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._closed = False
+        self.error: Exception | None = None
+        """The exception that stopped the clock thread, if any (a bug)."""
         self._load(level, key)
         self._snapshot = self._make_snapshot(render=True)
 
@@ -252,6 +254,15 @@ class IdealSession(MazeSession):
         return self
 
     def _run(self, realtime: bool) -> None:
+        try:
+            self._pace(realtime)
+        except Exception as exc:  # a bug: stop the clock, keep the page informed
+            self.error = exc
+            with self._lock:
+                self._snapshot = replace(self._snapshot, message=f"stopped: {type(exc).__name__}: {exc}")
+            raise
+
+    def _pace(self, realtime: bool) -> None:
         wall0, sim0 = time.perf_counter(), self._time
         while not self._stop.is_set():
             self._tick()
