@@ -165,6 +165,7 @@ def _stats(prefix: str, values: list[float], unit: str) -> dict:
 def _bench_target(name: str, make: Callable, scene: _Scene, body: str, view, n: int, seed: int,
                   axis_only: bool = False) -> dict:
     rng = np.random.default_rng(seed)
+    cv2.setRNGSeed(seed)  # OpenCV's RANSAC draws from its own generator
     tracker = make()
     found, pos, rot, pos_in, rot_in, det_ms, trk_ms, trk_pos = 0, [], [], [], [], [], [], []
     n_in, found_in = 0, 0
