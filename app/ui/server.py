@@ -13,9 +13,13 @@ controls, and any tab may steer. A display thread polls `session.snapshot()` ~30
 The arrow keys and WASD also move viser's 3-D camera; a small script sent to each page re-issues
 those key-downs under a code the camera ignores (`KEY_SCRIPT`), so they only steer the tray.
 
->>> from app.control.ideal_session import IdealSession        # doctest: +SKIP
->>> app = MazeApp(IdealSession(level, "first_steps").start(), port=8080)   # doctest: +SKIP
->>> print(app.url); ...; app.stop()                            # doctest: +SKIP
+Usage::
+
+    session = IdealSession(level, "first_steps").start()
+    app = MazeApp(session, port=8080)
+    print(app.url)            # open it; several tabs may
+    ...
+    app.stop(); session.close()
 """
 
 from __future__ import annotations
@@ -222,7 +226,8 @@ class MazeApp:
         who = "You play" if snap.mode == "human" else "Romeo plays"
         best_text = f"{best:.2f} s" if best is not None else "—"
         lines = [
-            f"**{snap.level.name}** ({snap.level_key}) · {who} · phase `{snap.phase}`{' · paused' if snap.paused else ''}",
+            f"**{snap.level.name}** ({snap.level_key}) · {who} · phase `{snap.phase}`"
+            + (" · paused" if snap.paused else ""),
             f"clock {snap.game.elapsed:.1f} s · falls {snap.game.falls} · best {best_text}",
             snap.message or "",
         ]
@@ -233,7 +238,8 @@ class MazeApp:
         bx, by = (1000 * float(v) for v in snap.game.ball_m)
         self.panels.readout.content = (
             f"asked tilt: x {_fmt_deg(snap.tilt_command.about_x)} y {_fmt_deg(snap.tilt_command.about_y)}\n\n"
-            + (f"tray tilt: x {_fmt_deg(meas.about_x)} y {_fmt_deg(meas.about_y)}\n\n" if meas else "tray tilt: not tracked\n\n")
+            + (f"tray tilt: x {_fmt_deg(meas.about_x)} y {_fmt_deg(meas.about_y)}\n\n" if meas
+               else "tray tilt: not tracked\n\n")
             + f"ball: {bx:+.1f}, {by:+.1f} mm"
         )
 
