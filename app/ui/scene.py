@@ -30,8 +30,6 @@ PICTURE_SIZE = (0.24, 0.18)
 """The tray picture along x_o, y_o (m)."""
 WALL_HEIGHT = 0.010
 """Height of the drawn maze walls (m), as the AR overlay's."""
-_Rx_PI_WXYZ = (0.0, 1.0, 0.0, 0.0)
-"""A half turn about x (viser quaternion order w, x, y, z): turns an image to face −z_m, row 0 at −y_m."""
 
 
 def wxyz_from_rotation(R: np.ndarray) -> np.ndarray:
@@ -102,8 +100,10 @@ class SceneView:
         scene.add_box("/tray/plate", dimensions=TRAY_SIZE, color=(170, 160, 150),
                       position=(0.0, 0.0, TRAY_SIZE[2] / 2 + 0.0005))
         if picture_rgb is not None:
+            # viser draws an image in its node's frame image-like (columns +x, rows +y, facing −z),
+            # which is the picture frame o itself: no rotation.
             scene.add_image("/tray/picture", picture_rgb, PICTURE_SIZE[0], PICTURE_SIZE[1],
-                            wxyz=_Rx_PI_WXYZ, position=(0.0, 0.0, -0.0003))
+                            position=(0.0, 0.0, -0.0003))
         self._level: LevelSpec | None = None
         self._maze_nodes: list = []
         self.ball = None

@@ -5,7 +5,8 @@ controls, and any tab may steer. A display thread polls `session.snapshot()` ~30
 
 - the eye view (JPEG) and the 3-D scene when a new camera frame arrived (the camera's rate);
 - the person's tilt (`app.ui.controls.TiltInput.desired`, clamped to ±`snapshot.tilt_limit`)
-  sent to the session 30 times a second in "human" mode;
+  sent to the session in "human" mode when it changes (checked 30 times a second) and 4 times a
+  second anyway;
 - the readouts at 10 Hz and the plots at 4 Hz (rolling 20 s);
 - a win: its time recorded in the best-time file (`app.ui.best_times`), per level and player
   ("human" or "auto"; a game in which the mode changed counts for neither).
@@ -169,7 +170,8 @@ class MazeApp:
     # --- display thread -----------------------------------------------------------------------
     def _loop(self) -> None:
         last_image = None
-        next_text = next_plot = next_scene = 0.0
+        next_text = next_plot = next_scene = next_tilt = 0.0
+        sent_tilt = None
         errors = 0
         while not self._stop.wait(self.FRAME_PERIOD):
             try:
@@ -177,7 +179,9 @@ class MazeApp:
                 now = time.monotonic()
                 if snap.mode == "human":
                     tilt = self.tilt_input.desired(now=now, limit=snap.tilt_limit)
-                    self.session.set_human_tilt(tilt.about_x, tilt.about_y)
+                    if tilt != sent_tilt or now >= next_tilt:  # on change, and 4 times a second
+                        self.session.set_human_tilt(tilt.about_x, tilt.about_y)
+                        sent_tilt, next_tilt = tilt, now + 0.25
                 if snap.image is not None and snap.image is not last_image:
                     last_image = snap.image
                     self.panels.eye.image = cv2.cvtColor(snap.image, cv2.COLOR_BGR2RGB)
