@@ -31,6 +31,7 @@ import pinocchio as pin
 from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 from servo.vision.detection import Detection, check_image, check_intrinsics
+from servo.vision.matching import ratio_matches
 from servo.vision.pose import project, solve_pnp_ransac
 from servo.vision.targets import BOX_FACES, BoxModel, CanModel
 
@@ -85,6 +86,9 @@ class ModelTracker:
     extent_o: points (N, 3) bounding the model in o (its image window is their projection).
     min_inliers: fewest inlier matches to accept a pose; typical 10.
     min_quality: quality below which the track is lost, in [0, 1]; typical 0.3.
+    min_detect_quality: quality the verifying tracking step must reach for a detection from
+        scratch to be accepted; typical 0.6 (wrong keypoint poses verify at ≈ 0.4–0.5, right
+        ones at ≥ 0.85 on rendered views).
     n_track: corners followed per frame; typical 80.
     view_keypoints: also take reference keypoints from views of the model ray-cast from 36
         viewpoints on the upper half-sphere about z_o at 0.35 m (seen as at 320×240): they hold
@@ -92,11 +96,13 @@ class ModelTracker:
     """
 
     def __init__(self, surfaces: list[_Surface], extent_o: np.ndarray, *, min_inliers: int = 10,
-                 min_quality: float = 0.3, n_track: int = 80, view_keypoints: bool = True) -> None:
+                 min_quality: float = 0.3, min_detect_quality: float = 0.6, n_track: int = 80,
+                 view_keypoints: bool = True) -> None:
         self.surfaces = surfaces
         self.extent_o = np.asarray(extent_o, float)
         self.min_inliers = min_inliers
         self.min_quality = min_quality
+        self.min_detect_quality = min_detect_quality
         self.n_track = n_track
         ref_sift = cv2.SIFT_create(nfeatures=400, contrastThreshold=0.02)
         pts, descs = [], []
@@ -168,7 +174,7 @@ class ModelTracker:
             return Detection.not_found(stamp=stamp)
         self._cMo = cMo
         det = self._track(gray, intrinsics, stamp, "detected")
-        if det is None:
+        if det is None or det.quality < self.min_detect_quality:
             self.reset()
             return Detection.not_found(stamp=stamp)
         return det
@@ -208,12 +214,11 @@ class ModelTracker:
         kps, desc = self._sift.detectAndCompute(gray, None)
         if desc is None or len(kps) < self.min_inliers:
             return None
-        matches = self._matcher.knnMatch(desc, k=2)
-        good = [m[0] for m in matches if len(m) == 2 and m[0].distance < 0.85 * m[1].distance]
-        if len(good) < self.min_inliers:
+        qi, ti = ratio_matches(self._matcher, desc, self._ref_X, ratio=0.85)
+        if len(qi) < self.min_inliers:
             return None
-        uv = np.array([kps[m.queryIdx].pt for m in good])
-        X = self._ref_X[[m.trainIdx for m in good]]
+        uv = np.array([kps[i].pt for i in qi])
+        X = self._ref_X[ti]
         # fewer inliers suffice here: the tracking step that follows verifies the pose densely
         sol = solve_pnp_ransac(X, uv, intrinsics, threshold_px=3.0, min_inliers=max(6, self.min_inliers - 2))
         if sol is None:

@@ -33,6 +33,7 @@ import pinocchio as pin
 from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 from servo.vision.detection import Detection, check_image, check_intrinsics
+from servo.vision.matching import ratio_matches
 from servo.vision.pose import reprojection_rms, solve_pnp
 from servo.vision.targets import PlanarPicture
 
@@ -182,12 +183,11 @@ class PlanarTracker:
         kps, desc = self._sift.detectAndCompute(gray, None)
         if desc is None or len(kps) < self.min_inliers:
             return None
-        matches = self._matcher.knnMatch(desc, k=2)
-        good = [m[0] for m in matches if len(m) == 2 and m[0].distance < 0.8 * m[1].distance]
-        if len(good) < self.min_inliers:
+        qi, ti = ratio_matches(self._matcher, desc, self._ref_xy, ratio=0.8)
+        if len(qi) < self.min_inliers:
             return None
-        uv = np.array([kps[m.queryIdx].pt for m in good]) * scale  # cv2.pyrDown: pixel i ↔ full pixel 2i
-        xy = self._ref_xy[[m.trainIdx for m in good]]
+        uv = np.array([kps[i].pt for i in qi]) * scale  # cv2.pyrDown: pixel i ↔ full pixel 2i
+        xy = self._ref_xy[ti]
         H, mask = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 3.0 * scale, maxIters=2000, confidence=0.999)
         if H is None or mask is None or int(mask.sum()) < self.min_inliers:
             return None

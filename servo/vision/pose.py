@@ -114,7 +114,7 @@ def solve_pnp_ransac(
 ) -> tuple[pin.SE3, np.ndarray, float] | None:
     """Robust cMo from putative matches: (cMo, inlier mask (N,) bool, inlier RMS px) or None.
 
-    RANSAC (OpenCV's USAC_MAGSAC when available) with a `threshold_px` reprojection threshold,
+    RANSAC (EPnP on minimal samples, or LM from `guess`) with a `threshold_px` reprojection threshold,
     then LM refinement on the inliers; None when fewer than `min_inliers` agree.
     """
     X_o = np.ascontiguousarray(np.asarray(X_o, dtype=np.float64).reshape(-1, 3))
@@ -122,16 +122,21 @@ def solve_pnp_ransac(
     if len(X_o) < max(min_inliers, 6):
         return None
     K = intrinsics.K
-    if guess is not None:
-        rvec, tvec = rvec_from_se3(guess)
-        ok, rvec, tvec, inl = cv2.solvePnPRansac(
-            X_o, uv, K, _NO_DISTORTION, rvec, tvec, True, 200, threshold_px, 0.999, None, cv2.SOLVEPNP_ITERATIVE
-        )
-    else:
-        ok, rvec, tvec, inl = cv2.solvePnPRansac(
-            X_o, uv, K, _NO_DISTORTION, iterationsCount=500, reprojectionError=threshold_px,
-            confidence=0.999, flags=cv2.SOLVEPNP_SQPNP,
-        )
+    if np.linalg.norm(X_o.std(axis=0)) < 1e-4:  # all matches on (nearly) one model point
+        return None
+    try:
+        if guess is not None:
+            rvec, tvec = rvec_from_se3(guess)
+            ok, rvec, tvec, inl = cv2.solvePnPRansac(
+                X_o, uv, K, _NO_DISTORTION, rvec, tvec, True, 200, threshold_px, 0.999, None, cv2.SOLVEPNP_ITERATIVE
+            )
+        else:
+            ok, rvec, tvec, inl = cv2.solvePnPRansac(
+                X_o, uv, K, _NO_DISTORTION, iterationsCount=500, reprojectionError=threshold_px,
+                confidence=0.999, flags=cv2.SOLVEPNP_EPNP,
+            )
+    except cv2.error:  # degenerate samples
+        return None
     if not ok or inl is None or len(inl) < min_inliers:
         return None
     mask = np.zeros(len(X_o), bool)
