@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 import threading
 import time
 from pathlib import Path
@@ -117,6 +118,8 @@ class MazeApp:
         self.server.initial_camera.position = (1.1, -0.8, 0.5)
         self.server.initial_camera.look_at = (0.35, 0.0, -0.1)
         self.frames_sent = 0
+        """Eye-view frames sent to the page since the start."""
+        self._sent_at: deque[float] = deque(maxlen=64)
         self._recorded: set[tuple[str, float]] = set()
         self._game_modes: dict[tuple[str, float], set[str]] = {}
         self._last_result = ""
@@ -186,6 +189,7 @@ class MazeApp:
                     last_image = snap.image
                     self.panels.eye.image = cv2.cvtColor(snap.image, cv2.COLOR_BGR2RGB)
                     self.frames_sent += 1
+                    self._sent_at.append(now)
                 if now >= next_scene:
                     next_scene = now + self.scene_period
                     self.scene.update(snap)
@@ -244,8 +248,15 @@ class MazeApp:
             f"asked tilt: x {_fmt_deg(snap.tilt_command.about_x)} y {_fmt_deg(snap.tilt_command.about_y)}\n\n"
             + (f"tray tilt: x {_fmt_deg(meas.about_x)} y {_fmt_deg(meas.about_y)}\n\n" if meas
                else "tray tilt: not tracked\n\n")
-            + f"ball: {bx:+.1f}, {by:+.1f} mm"
+            + f"ball: {bx:+.1f}, {by:+.1f} mm\n\n"
+            + f"eye view: {self.send_rate():.1f} frames/s sent"
         )
+
+    def send_rate(self, window_s: float = 2.0) -> float:
+        """Eye-view frames sent per second over the last `window_s` seconds."""
+        now = time.monotonic()
+        recent = [t for t in self._sent_at if t >= now - window_s]
+        return len(recent) / window_s
 
     def stop(self) -> None:
         """Stop the display thread and the server (the session is the caller's to close)."""

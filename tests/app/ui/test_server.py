@@ -75,12 +75,6 @@ def test_shipped_levels_load_by_name_and_random_levels_by_seed(app):
     assert snap.level.rows == 9 and snap.game.falls == 0
 
 
-def test_eye_frames_are_sent_at_the_camera_rate(app):
-    n0, t0 = app.frames_sent, time.monotonic()
-    time.sleep(1.0)
-    assert app.frames_sent - n0 >= 5
-
-
 @pytest.fixture()
 def human_app(tmp_path):
     session = IdealSession(TINY, "tiny", config=IdealConfig(auto_restart_s=None), mode="human").start(realtime=True)
@@ -104,3 +98,9 @@ def test_a_game_shared_by_romeo_and_the_person_counts_for_neither(app):
     app.set_sliders(8.0, 0.0)
     wait_for(lambda: "shared game" in app.panels.status.content, timeout=15)
     assert app.best_times.best("tiny", "human") is None and app.best_times.best("tiny", "auto") is None
+
+
+def test_page_shows_the_rate_of_eye_frames_sent(app):
+    time.sleep(2.2)
+    assert 5.0 <= app.send_rate() <= 16.0  # the camera's 15 frames/s at most, one per new frame
+    wait_for(lambda: "frames/s sent" in app.panels.readout.content, timeout=2)
