@@ -3,7 +3,7 @@
 The model is a set of textured surfaces in the object frame o: the box's six planar faces
 (`BoxModel`), the can's label wrapped on its cylinder (`CanModel`).
 
-Detection (no track): SIFT keypoints of the image matched (ratio test) to keypoints of every
+Detection (no track): SIFT keypoints of the image matched (ratio test against a distinct second point, `servo.vision.matching`) to keypoints of every
 texture, each carrying its 3-D point on the model (X_o, metres); cMo by `cv2.solvePnPRansac`
 (SQPnP, 3 px) on these 2-D/3-D matches, refined by LM on the inliers; then one tracking step.
 
