@@ -3,9 +3,12 @@
 The model is a set of textured surfaces in the object frame o: the box's six planar faces
 (`BoxModel`), the can's label wrapped on its cylinder (`CanModel`).
 
-Detection (no track): SIFT keypoints of the image matched (ratio test against a distinct second point, `servo.vision.matching`) to keypoints of every
-texture, each carrying its 3-D point on the model (X_o, metres); cMo by `cv2.solvePnPRansac`
-(SQPnP, 3 px) on these 2-D/3-D matches, refined by LM on the inliers; then one tracking step.
+Detection (no track): SIFT keypoints of the image matched (ratio test against a distinct second
+point, `servo.vision.matching`) to reference keypoints — of every texture (flat and with
+simulated tilts) and of views of the model ray-cast from 36 viewpoints — each carrying its 3-D
+point on the model (X_o, metres); cMo by `cv2.solvePnPRansac` (EPnP, 3 px) on these 2-D/3-D
+matches, refined by LM on the inliers; then one tracking step, which must reach
+`min_detect_quality` for the detection to be accepted.
 
 Tracking: the model is ray-cast at the previous pose in the object's image window — each
 pixel gets the texture it sees and the 3-D model point X_o it sees (exact) — giving a template

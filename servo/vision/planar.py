@@ -1,8 +1,8 @@
 """The tray picture: detection by keypoints + robust homography, drift-free template tracking, 6-D pose.
 
 Detection (no track): SIFT keypoints of the image (first at half resolution, 4× cheaper, then at
-full resolution if that fails) matched (ratio test against a distinct second point, `servo.vision.matching`) to keypoints of the
-reference texture, precomputed once at two scales near the imaged one and in foreshortened
+full resolution if that fails) matched (ratio test against a distinct second point,
+`servo.vision.matching`) to keypoints of the reference texture, precomputed once at two scales near the imaged one and in foreshortened
 (affine-simulated, as in ASIFT) versions of it; a homography by
 `cv2.findHomography(..., cv2.USAC_MAGSAC)`; it must have ≥ `min_inliers` inliers, map the
 picture to a convex quadrilateral facing the camera. Then one tracking step polishes it.
