@@ -10,7 +10,12 @@ points rather than descriptors.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
+
+#: Seed of OpenCV's random generator, set before building FLANN's randomised kd-trees and before
+#: each search (the robust fits that follow draw from it too): a run is reproducible.
+RNG_SEED = 0
 
 
 def ratio_matches(matcher, descriptors: np.ndarray, ref_points: np.ndarray, *, ratio: float = 0.8,
@@ -22,6 +27,7 @@ def ratio_matches(matcher, descriptors: np.ndarray, ref_points: np.ndarray, *, r
     near neighbour is the same point).
     """
     q, t = [], []
+    cv2.setRNGSeed(RNG_SEED)
     for ms in matcher.knnMatch(descriptors, k=k):
         if not ms:
             continue

@@ -34,7 +34,7 @@ import pinocchio as pin
 from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 from servo.vision.detection import Detection, check_image, check_intrinsics
-from servo.vision.matching import ratio_matches
+from servo.vision.matching import RNG_SEED, ratio_matches
 from servo.vision.pose import project, solve_pnp_ransac
 from servo.vision.targets import BOX_FACES, BoxModel, CanModel
 
@@ -134,6 +134,7 @@ class ModelTracker:
         self._ref_X = np.vstack(pts)
         self._matcher = cv2.FlannBasedMatcher(dict(algorithm=1, trees=4), dict(checks=32))
         self._matcher.add([np.vstack(descs)])
+        cv2.setRNGSeed(RNG_SEED)  # FLANN's randomised kd-trees: the same trees every run
         self._matcher.train()
         self._sift = cv2.SIFT_create(nfeatures=500, contrastThreshold=0.02)
         self._cMo: pin.SE3 | None = None

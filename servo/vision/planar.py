@@ -33,7 +33,7 @@ import pinocchio as pin
 from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 from servo.vision.detection import Detection, check_image, check_intrinsics
-from servo.vision.matching import ratio_matches
+from servo.vision.matching import RNG_SEED, ratio_matches
 from servo.vision.pose import reprojection_rms, solve_pnp
 from servo.vision.targets import PlanarPicture
 
@@ -126,6 +126,7 @@ class PlanarTracker:
         self._ref_desc = np.vstack(descs)
         self._matcher = _matcher(features)
         self._matcher.add([self._ref_desc])
+        cv2.setRNGSeed(RNG_SEED)  # FLANN's randomised kd-trees: the same trees every run
         self._matcher.train()
         self._kernel = np.ones((7, 7), np.uint8)
         self._kernel3 = np.ones((3, 3), np.uint8)
