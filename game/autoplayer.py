@@ -11,8 +11,14 @@ feedback law in the maze plane:
 where s is the distance left to the corridor's end (the next turn, predicted `lead` seconds ahead
 to absorb the tray's lag), v_end the speed allowed there (0 at an open turn, `v_wall` if a wall
 stops the ball beyond it, v_max into the goal), e_n the offset from the corridor's centre line.
-The acceleration (a_d·d + a_n·n, capped) is turned into the tilt that produces it on a rolling
-sphere, each angle within ±`tilt_limit` (`game.gravity.tilt_for_acceleration`).
+A feed-forward (5/7)·μ_rr·g along the command overcomes the ball's rolling resistance. Given
+the gravity the game applies (from the tray's measured pose), the player also learns a constant
+bias b of the tray (an unlevel start pose, a steady-state error of the arm servo):
+
+    ḃ = k_tray·(â − (5/7)·g_m,xy),   â = the requested accelerations through a lag of `lead` s
+
+and adds it. The acceleration (a_d·d + a_n·n + b, capped) is turned into the tilt that produces
+it on a rolling sphere, each angle within ±`tilt_limit` (`game.gravity.tilt_for_acceleration`).
 
 The output is a `Tilt` (about the maze's x and y axes, relative to the level's flat start pose;
 sign convention in game.gravity); `tilt_rotation(tilt)` gives the desired rotation oRo*.
@@ -58,6 +64,13 @@ class PlayerConfig:
     τ·s³ + s² + k_d·s + k_p is stable only while k_d > τ·k_p (Routh): the defaults allow τ < 1.3 s."""
     k_d: float = 4.0
     """Damping across the corridor (1/s)."""
+    k_tray: float = 0.3
+    """Integral gain (1/s, 0 … 2) of the tray-bias learning: with the tray's measured gravity g_m,
+    the bias grows with (what was asked, through a lag of `lead` s) − (what the tray gives). It
+    absorbs a constant tilt error (an unlevel start pose, a PBVS steady-state error) in ~1/k_tray s;
+    0 disables it."""
+    bias_limit: float = 0.4
+    """Largest learned bias acceleration (m/s²; 0.12 m/s² ≈ 1° of tilt): anti-windup."""
     lead: float = 0.5
     """Look-ahead (seconds) on the distance left, to absorb the tray's lag (0 … 2; about the lag's
     time constant or more: 0.5 s solves with no falls for lags of 0.3–1 s)."""
@@ -75,7 +88,7 @@ class PlayerConfig:
         for name in ("v_max", "v_max_near_hole", "a_brake", "k_v", "k_p", "k_d"):
             if not getattr(self, name) > 0:
                 raise GameError(f"PlayerConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("v_wall", "lead", "hole_cost", "rolling_resistance"):
+        for name in ("v_wall", "lead", "hole_cost", "rolling_resistance", "k_tray", "bias_limit"):
             if not getattr(self, name) >= 0:
                 raise GameError(f"PlayerConfig.{name} must be ≥ 0, got {getattr(self, name)!r}")
         if not 0 < self.turn_tolerance < 0.5:
@@ -90,14 +103,27 @@ class PlayerConfig:
 class AutoPlayer:
     """Plans a level's route once and, per call, returns the tilt that moves the ball along it.
 
-    It keeps no state between calls (the route is a look-up from the ball's cell), so it needs no
-    reset after a fall or a restart.
+    Its only state is the learned tray bias (in the maze frame), its model of the tray's response
+    and the time of the last call; `reset()` forgets them. The bias is kept across falls: it
+    belongs to the tray.
     """
 
     def __init__(self, level: LevelSpec, config: PlayerConfig | None = None):
         self.level = level
         self.config = PlayerConfig() if config is None else config
         self.cost, self.next_hop = self._plan()
+        self.bias_m = np.zeros(2)
+        """The learned acceleration added to every command (m/s², maze frame)."""
+        self._last_stamp: float | None = None
+        self._asked: np.ndarray | None = None
+        self._model = np.zeros(2)
+
+    def reset(self) -> None:
+        """Forget the learned bias, the tray model and the last call's time."""
+        self.bias_m = np.zeros(2)
+        self._last_stamp = None
+        self._asked = None
+        self._model = np.zeros(2)
 
     # --- planning -----------------------------------------------------------------------------
     def _near_hole(self, cell: Cell) -> bool:
@@ -144,10 +170,15 @@ class AutoPlayer:
         return best
 
     # --- control ------------------------------------------------------------------------------
-    def command(self, ball_m: np.ndarray, ball_v_m: np.ndarray) -> Tilt:
+    def command(
+        self, ball_m: np.ndarray, ball_v_m: np.ndarray, stamp: float | None = None, g_m: np.ndarray | None = None
+    ) -> Tilt:
         """The tilt to command (radians, about m's x and y; sign convention in game.gravity).
 
-        ball_m (2,): the ball's centre in the maze frame m (metres); ball_v_m (2,): its velocity (m/s).
+        ball_m (2,): the ball's centre in the maze frame m (metres); ball_v_m (2,): its velocity
+        (m/s); stamp: the time of that state (seconds); g_m (3,): the gravity the game applies, from
+        the tray's measured pose (m/s², `GameState.g_m`). With stamp and g_m the player learns a
+        constant bias of the tray's tilt (`k_tray`); without them the law is the plain feedback.
         """
         p = np.asarray(ball_m, dtype=float)
         v = np.asarray(ball_v_m, dtype=float)
@@ -155,9 +186,16 @@ class AutoPlayer:
             raise GameError(f"the ball's state must be two finite 2-vectors (m, m/s), got {ball_m!r}, {ball_v_m!r}")
         cfg, level, s = self.config, self.level, self.level.cell
         path = self.route(maze_to_cell(level, p))
+        dt = 0.0
+        if stamp is not None:
+            if not np.isfinite(stamp):
+                raise GameError(f"stamp must be finite seconds, got {stamp!r}")
+            if self._last_stamp is not None:
+                dt = float(np.clip(stamp - self._last_stamp, 0.0, 0.2))
+            self._last_stamp = float(stamp)
         if len(path) == 1:  # in a goal cell already: keep rolling toward its centre
             a = cfg.k_p * (cell_to_maze(level, path[0]) - p) - cfg.k_d * v
-            return tilt_for_acceleration(self._cap(a), cfg.tilt_limit)
+            return tilt_for_acceleration(self._cap(a + self.bias_m), cfg.tilt_limit)
         # The corridor: the straight run of the route from the ball's cell.
         d_rc = np.subtract(path[1], path[0])
         end = 1
@@ -192,13 +230,27 @@ class AutoPlayer:
         else:
             a_d = cfg.k_v * (v_star - v_along)
         a_n = -cfg.k_p * e_n - cfg.k_d * v_n
-        return tilt_for_acceleration(self._cap(a_d * d + a_n * n), cfg.tilt_limit)
+        if g_m is not None and (np.shape(g_m) != (3,) or not np.all(np.isfinite(g_m))):
+            raise GameError(f"g_m must be 3 finite numbers (m/s²), got {g_m!r}")
+        if dt > 0 and g_m is not None and self._asked is not None and cfg.k_tray > 0:
+            # What the tray should give now (the earlier requests through a lag of `lead` seconds)
+            # against what its measured tilt gives: the difference is the bias to learn.
+            alpha = 1.0 - np.exp(-dt / max(cfg.lead, 1e-3))
+            self._model = self._model + alpha * (self._asked - self._model)
+            got = ROLLING_FACTOR * np.asarray(g_m, dtype=float)[:2]
+            self.bias_m = self.bias_m + dt * cfg.k_tray * (self._model - got)
+            norm = float(np.hypot(*self.bias_m))
+            if norm > cfg.bias_limit:
+                self.bias_m *= cfg.bias_limit / norm
+        a = self._cap(a_d * d + a_n * n)
+        self._asked = a
+        return tilt_for_acceleration(self._cap(a + self.bias_m, feed_forward=False), cfg.tilt_limit)
 
-    def _cap(self, a: np.ndarray) -> np.ndarray:
+    def _cap(self, a: np.ndarray, feed_forward: bool = True) -> np.ndarray:
         """Add the rolling-resistance feed-forward along a, then cap ‖a‖ at a_max."""
         a_max = self.config.a_max
         norm = float(np.hypot(*a))
-        if norm > 1e-9:
+        if norm > 1e-9 and feed_forward:
             a = a * (1.0 + ROLLING_FACTOR * self.config.rolling_resistance * G / norm)
             norm = float(np.hypot(*a))
         return a if norm <= a_max else a * (a_max / norm)

@@ -37,6 +37,9 @@ class SolveConfig:
     """Rate at which the ideal tray's pose is updated and sent to the engine (Hz)."""
     time_limit_s: float | None = None
     """Give up after this much simulation time (seconds); None = `time_limit_for(path length)`."""
+    tilt_bias: tuple[float, float] = (0.0, 0.0)
+    """A constant error (about_x, about_y) of the tray's tilt that the player is not told (radians):
+    an unlevel start pose or a calibration bias."""
     noise_m: float = 0.0
     """Standard deviation of the noise on the ball position the player sees (metres; 0 = exact)."""
     seed: int = 0
@@ -51,6 +54,8 @@ class SolveConfig:
             )
         if not self.tray_rate_hz <= 1000:
             raise GameError(f"tray_rate_hz must be ≤ 1000 Hz, got {self.tray_rate_hz!r}")
+        if len(self.tilt_bias) != 2 or not all(abs(b) <= 0.2 for b in self.tilt_bias):
+            raise GameError(f"tilt_bias must be two angles within ±0.2 rad, got {self.tilt_bias!r}")
         if not 0 <= self.noise_m <= 0.01:
             raise GameError(f"noise_m must be in [0, 0.01] metres, got {self.noise_m!r}")
         if self.time_limit_s is not None and not self.time_limit_s > 0:
@@ -119,6 +124,7 @@ def solve_level(
     per_command = max(1, round(config.tray_rate_hz / config.control_rate_hz))
     alpha = 1.0 if config.lag == 0 else 1.0 - float(np.exp(-h / config.lag))
     tilt = np.zeros(2)
+    bias = np.asarray(config.tilt_bias, dtype=float)
     command = np.zeros(2)
     max_tilt = 0.0
     state = engine.state()
@@ -135,12 +141,12 @@ def solve_level(
                 if seen_p is not None:
                     ball_v_m = (ball_m - seen_p) / (engine.time - seen_t)
                 seen_p, seen_t = ball_m, engine.time
-            command = np.array(auto.command(ball_m, ball_v_m))
+            command = np.array(auto.command(ball_m, ball_v_m, engine.time, state.g_m))
             if on_frame is not None:
                 on_frame(state, Tilt(*tilt))
         tilt += alpha * (command - tilt)
         max_tilt = max(max_tilt, float(np.max(np.abs(tilt))))
-        engine.set_tray_pose(engine.time, tilted_pose(Tilt(*tilt)))
+        engine.set_tray_pose(engine.time, tilted_pose(Tilt(*(tilt + bias))))
         state = engine.step(h)
         k += 1
     if on_frame is not None:

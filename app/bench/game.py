@@ -6,7 +6,8 @@
 - `overlay_ms`: one `draw_maze` on a 320×240 image;
 - solve figures over `levels` generated levels (seeds 0…, 4×6 rooms, 2 loops, 2 holes, the CLI's
   defaults) with the default ideal tray (lag 0.3 s), again with a slow tray (lag 1 s) and 1 mm
-  noise on the ball position the player sees, and over the shipped levels.
+  noise on the ball position the player sees, again with a constant tray tilt bias of
+  (0.035, −0.02) rad the player must learn, and over the shipped levels.
 """
 
 from __future__ import annotations
@@ -62,6 +63,10 @@ def run(quick: bool) -> dict:
         for seed in range(count)
     ]
     hard_times = [r.sim_time_s for r in hard_results if r.solved] or [np.nan]
+    biased = SolveConfig(tilt_bias=(0.035, -0.02))  # about 2° and 1° the player is not told
+    biased_results = [
+        solve_level(generate_level(seed, rows=4, cols=6, loops=2, holes=2), biased) for seed in range(count)
+    ]
     shipped_results = [solve_level(load_level(p)) for p in shipped]
     return {
         "physics_rate_hz": ball.config.rate_hz,
@@ -79,6 +84,8 @@ def run(quick: bool) -> dict:
         "lag_1s_noise_1mm_solve_rate": round(sum(r.solved for r in hard_results) / count, 3),
         "lag_1s_noise_1mm_median_solve_time_s": round(float(np.median(hard_times)), 2),
         "lag_1s_noise_1mm_falls_total": sum(r.falls for r in hard_results),
+        "tilt_bias_2deg_solve_rate": round(sum(r.solved for r in biased_results) / count, 3),
+        "tilt_bias_2deg_falls_total": sum(r.falls for r in biased_results),
         "shipped_solved": sum(r.solved for r in shipped_results),
         "shipped_levels": len(shipped_results),
         "shipped_solve_times_s": [round(r.sim_time_s, 2) for r in shipped_results],

@@ -55,6 +55,20 @@ def test_commands_stay_within_the_tilt_limit(first_steps, rng):
         assert max(abs(tilt.about_x), abs(tilt.about_y)) <= 0.1 + 1e-12
 
 
+def test_player_learns_a_constant_tilt_bias_from_the_tray_gravity(first_steps):
+    """On a tray tilted by an unknown bias the learned acceleration converges to cancel it."""
+    player = AutoPlayer(first_steps)
+    p = cell_to_maze(first_steps, first_steps.start)
+    bias = np.array([0.02, -0.01])
+    tilt = np.zeros(2)
+    for k in range(15 * 30):  # 30 s at 15 Hz; the tray follows exactly, plus the bias
+        tilt = np.array(player.command(p, np.zeros(2), k / 15, gravity_from_tilt(tilt + bias)))
+    expected = -ROLLING_FACTOR * gravity_from_tilt(bias)[:2]
+    np.testing.assert_allclose(player.bias_m, expected, rtol=0.05, atol=2e-3)
+    player.reset()
+    assert np.all(player.bias_m == 0)
+
+
 def test_player_refuses_a_non_finite_ball_state(first_steps):
     with pytest.raises(GameError, match="finite"):
         AutoPlayer(first_steps).command(np.array([np.nan, 0.0]), np.zeros(2))
@@ -77,8 +91,8 @@ def test_player_solves_100_generated_levels_with_holes():
 
 @pytest.mark.parametrize(
     "config",
-    [SolveConfig(lag=1.0), SolveConfig(lag=0.3, noise_m=0.001, seed=4)],
-    ids=["lag 1 s", "1 mm noise"],
+    [SolveConfig(lag=1.0), SolveConfig(lag=0.3, noise_m=0.001, seed=4), SolveConfig(tilt_bias=(0.035, -0.02))],
+    ids=["lag 1 s", "1 mm noise", "2 degree tilt bias"],
 )
 def test_player_copes_with_a_slow_tray_and_a_noisy_ball(config):
     for path in SHIPPED_LEVELS[:4]:
