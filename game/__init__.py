@@ -26,6 +26,7 @@ from game.engine import GameEngine as GameEngine
 from game.engine import GameEvent as GameEvent
 from game.engine import GameState as GameState
 from game.engine import desired_tray_pose as desired_tray_pose
+from game.engine import levelled as levelled
 from game.engine import tilted_pose as tilted_pose
 from game.engine import tMm_FLAT as tMm_FLAT
 from game.errors import GameError as GameError

@@ -53,15 +53,36 @@ def tilted_pose(tilt: Tilt | tuple[float, float], tMm0: np.ndarray = tMm_FLAT) -
     return np.asarray(tMm0, dtype=float) @ M
 
 
-def desired_tray_pose(tMo0: Pose, tilt: Tilt | tuple[float, float], oMm: Pose | None = None) -> np.ndarray:
-    """tMo* (4, 4): the tray picture's desired pose, its start pose tMo0 tilted by `tilt` about the maze's centre.
+def levelled(tMm: Pose) -> np.ndarray:
+    """tMm with its rotation levelled (4, 4): z of m straight down (−z of t), x of m keeping its heading.
 
-    tMo* = tMo0 · oMm · [mRm*(tilt) | 0] · oMm⁻¹, so that tMm* = tMo* · oMm = `tilted_pose(tilt, tMo0 · oMm)`.
-    oMm: the level's `LevelSpec.oMm` (None: identity). This is the target o* of the dual-arm PBVS.
+    The tilt the auto-player commands is relative to a level tray; a measured start pose is never
+    exactly level, so the desired pose is built on the levelled start pose.
+    """
+    M = as_matrix(tMm).copy()
+    x = M[:3, 0] - M[2, 0] * np.array([0.0, 0.0, 1.0])
+    if np.linalg.norm(x) < 1e-6:
+        raise GameError("cannot level a tray standing on its edge (its x axis is vertical)")
+    x /= np.linalg.norm(x)
+    z = np.array([0.0, 0.0, -1.0])
+    M[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    return M
+
+
+def desired_tray_pose(
+    tMo0: Pose, tilt: Tilt | tuple[float, float], oMm: Pose | None = None, *, level: bool = True
+) -> np.ndarray:
+    """tMo* (4, 4): the tray picture's desired pose, its start pose tMo0 tilted by `tilt` about the maze centre.
+
+    tMo* = L(tMo0 · oMm) · [mRm*(tilt) | 0] · oMm⁻¹, where L levels the start pose (`levelled`; with
+    level=False, L is the identity), so tMm* = tMo* · oMm and the game's gravity on it is exactly
+    `gravity_from_tilt(tilt)`. oMm: the level's `LevelSpec.oMm` (None: identity). This is the
+    target o* of the dual-arm PBVS.
     """
     tMo0 = as_matrix(tMo0)
     oMm_ = np.eye(4) if oMm is None else as_matrix(oMm)
-    return tilted_pose(tilt, tMo0 @ oMm_) @ np.linalg.inv(oMm_)
+    tMm0 = tMo0 @ oMm_
+    return tilted_pose(tilt, levelled(tMm0) if level else tMm0) @ np.linalg.inv(oMm_)
 
 
 @dataclass(frozen=True, slots=True)

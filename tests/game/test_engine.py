@@ -156,10 +156,26 @@ def test_desired_tray_pose_tilts_the_picture_about_the_maze_centre():
     oMm = np.eye(4)
     oMm[:2, 3] = (0.02, -0.01)
     tilt = Tilt(0.2, -0.1)
-    tMod = desired_tray_pose(tMo0, tilt, oMm)
+    tMod = desired_tray_pose(tMo0, tilt, oMm, level=False)
     tMmd = tMod @ oMm
     np.testing.assert_allclose(tMmd[:3, 3], (tMo0 @ oMm)[:3, 3], atol=1e-12)  # the maze centre stays put
     np.testing.assert_allclose(gravity_in_maze(tMmd), gravity_in_maze(tilted_pose(tilt)), atol=1e-12)
+
+
+def test_desired_tray_pose_is_built_on_the_levelled_start_pose():
+    from game.engine import desired_tray_pose
+    from game.gravity import gravity_from_tilt, gravity_in_maze
+
+    unlevel = tilted_pose(Tilt(0.03, -0.02))  # a measured start pose, 2° off level
+    unlevel[:3, 3] += (0.01, 0.02, 0.0)
+    for tilt in (Tilt(0.0, 0.0), Tilt(0.1, -0.05)):
+        tMod = desired_tray_pose(unlevel, tilt)
+        np.testing.assert_allclose(gravity_in_maze(tMod), gravity_from_tilt(tilt), atol=1e-12)
+        np.testing.assert_allclose(tMod[:3, 3], unlevel[:3, 3], atol=1e-12)
+    # The heading (x of m seen from above) is kept.
+    x_t = unlevel[:3, 0]
+    x_d = desired_tray_pose(unlevel, Tilt(0.0, 0.0))[:3, 0]
+    assert x_t[0] * x_d[1] - x_t[1] * x_d[0] == pytest.approx(0.0, abs=1e-12) and x_t[:2] @ x_d[:2] > 0
 
 
 def test_producer_thread_feeding_poses_while_the_engine_thread_runs():
