@@ -326,8 +326,7 @@ class MazeDemo:
         if cMh_pred.translation[2] <= 0.05:
             self.failed = f"the {side} hand target is behind the camera"
             return np.zeros(len(GAZE))
-        uv = self.intrinsics.project(cMh_pred.translation)
-        det = self.perception.update_hand(frame.image, frame.stamp, side, uv)
+        det = self.perception.update_hand(frame.image, frame.stamp, side, cMh_pred)
         point = det.cMo.translation if det.found and det.cMo is not None else cMh_pred.translation
         if det.found and det.cMo is not None and self.cMo is not None:
             cal.samples.append(det.cMo.inverse() * self.cMo)

@@ -77,8 +77,12 @@ class MazePerception:
         self.last_tray = self.tray.update(image, self.intrinsics, stamp)
         return self.last_tray
 
-    def update_hand(self, image: np.ndarray, stamp: float, side: Side, predicted_uv: np.ndarray) -> Detection:
-        """The `side` hand's target, searched around `predicted_uv` (pixels): cMh, points in full-image pixels."""
+    def update_hand(self, image: np.ndarray, stamp: float, side: Side, cMh_predicted: pin.SE3) -> Detection:
+        """The `side` hand's target, searched around where `cMh_predicted` (the believed
+        kinematics) projects; the prediction also picks the right one of a small plate's two
+        mirror-image poses. Returns cMh, with points in full-image pixels."""
+        predicted_uv = self.intrinsics.project(cMh_predicted.translation)
+        self.hands[side].set_prior(cMh_predicted)
         window = crop_window(self.intrinsics, predicted_uv, HAND_WINDOW_PX)
         if window is None:
             det = Detection.not_found(stamp=stamp)

@@ -71,7 +71,8 @@ class MazeRunConfig:
     max_sim_time_s: float = 200.0
     """The run stops (unsolved) after this much simulated time (s)."""
     occlusion: tuple[float, float] | None = None
-    """(start, duration) in seconds of game time: the camera sees nothing (covered) meanwhile."""
+    """(start, duration): from `start` seconds of game time on, the camera sees nothing (covered)
+    for `duration` seconds of simulated time."""
     stop_when_won: bool = False
     """Stop at the goal instead of returning the tray to the start pose."""
     record: Path | None = None
@@ -139,6 +140,7 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
     iterations = 0
     margin = np.inf
     start_truth_deg = None
+    occluded_since = None
     with sim.start() as robot:
         model = robot.model()
         intrinsics = robot.intrinsics(CAMERA)
@@ -150,9 +152,11 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
             while robot.time() < config.max_sim_time_s:
                 stamp = robot.step_frame()
                 frame = robot.image(CAMERA)
-                if config.occlusion is not None and demo.phase in ("play", "lost"):
+                if config.occlusion is not None:
                     t0, dur = config.occlusion
-                    if t0 <= demo.game_clock <= t0 + dur:
+                    if occluded_since is None and demo.phase == "play" and demo.game_clock >= t0:
+                        occluded_since = stamp
+                    if occluded_since is not None and stamp < occluded_since + dur:
                         frame = frame._replace(image=np.full_like(frame.image, 40))
                 joints = robot.joint_state(model.joint_names)
                 out = demo.step(frame, joints)
