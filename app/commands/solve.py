@@ -1,5 +1,11 @@
 """`romeo-maze solve`: play a maze level with the auto-player.
 
+By default Romeo plays it: the PyBullet simulation, vision in the loop, the calibration bias of
+`--bias` (default `paper`), the maze sequence of `app.control.maze_demo`, headless and as fast as
+the machine allows; it prints a summary (`--json`: one JSON object, see
+`app.control.run.MazeRunResult`) and, with `--record DIR`, writes the plots and the AR camera view.
+With no level given it plays the default level (`01_first_steps`).
+
 `--game-only` plays it on an ideal tray (its tilt follows the player's command through a
 first-order lag, no robot) and reports whether it was solved, the simulation and wall times and
 the falls. `--maze FILE` plays a level file (or a shipped level by name, e.g. `first_steps` or `01_first_steps`);
@@ -16,7 +22,7 @@ from app.errors import UsageError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("solve", help="play a maze level with the auto-player (--game-only: no robot)")
+    p = sub.add_parser("solve", help="Romeo plays a maze level, headless (--game-only: an ideal tray, no robot)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--maze", metavar="FILE", help="level file (.toml), or the name of a shipped level")
     which.add_argument("--seed", type=int, metavar="N", help="play the level generated from seed N")
@@ -25,7 +31,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lag", type=float, default=0.3, metavar="S", help="tray lag time constant (s, default 0.3)")
     p.add_argument("--tilt-limit", type=float, default=None, metavar="RAD", help="largest tilt per axis (rad)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="give up after S simulated seconds")
-    p.add_argument("--video", metavar="FILE", help="record the eye's view with the AR overlay (.mp4 or .avi, 15 fps)")
+    p.add_argument("--video", metavar="FILE", help="(--game-only) record the eye's view with the AR overlay (.mp4 or .avi, 15 fps)")
+    robot = p.add_argument_group("the robot run (without --game-only)")
+    robot.add_argument("--bias", choices=("none", "paper"), default="paper",
+                       help="calibration errors of the controller's model (default paper: 3 cm, 2°, +40/+10 px)")
+    robot.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help="scale of the paper bias (0 … 3)")
+    robot.add_argument("--record", metavar="DIR", help="write the plots (PNG) and the AR camera view (GIF) here")
+    robot.add_argument("--scheme", choices=("master_slave", "independent"), default="master_slave",
+                       help="dual-arm scheme: eq. (16) master/slave (default), or an independent slave (comparison)")
+    robot.add_argument("--target", choices=("blobs", "aruco"), default="blobs", help="hand targets (default: 4 blobs)")
+    robot.add_argument("--sim-seed", type=int, default=0, metavar="N", help="seed of the simulation's noise")
+    robot.add_argument("--max-time", type=float, default=200.0, metavar="S", help="stop after S simulated seconds")
     gen = p.add_argument_group("generated levels (with --seed)")
     gen.add_argument("--rows", type=int, default=4, help="rooms along the tray's depth (default 4)")
     gen.add_argument("--cols", type=int, default=6, help="rooms along the tray's width (default 6)")
@@ -58,14 +74,16 @@ def run(args: argparse.Namespace) -> int:
     from game.level import load_level
     from game.solve import SolveConfig, solve_level
 
-    if not args.game_only:
-        raise UsageError("the robot run is not available yet; use --game-only")
-    if args.maze is None and args.seed is None:
-        raise UsageError("give a level: --maze FILE or --seed N")
     if args.maze is not None:
         level = load_level(resolve_level_path(args.maze))
-    else:
+    elif args.seed is not None:
         level = generate_level(args.seed, rows=args.rows, cols=args.cols, loops=args.loops, holes=args.holes)
+    else:
+        from app.control.run import default_level
+
+        level = default_level()
+    if not args.game_only:
+        return run_robot(args, level)
     try:
         player = PlayerConfig() if args.tilt_limit is None else PlayerConfig(tilt_limit=args.tilt_limit)
         config = SolveConfig(lag=args.lag, time_limit_s=args.time_limit)
@@ -90,4 +108,29 @@ def run(args: argparse.Namespace) -> int:
     else:
         for key, value in out.items():
             print(f"{key:<13} {value}")
+    return 0 if result.solved else 1
+
+
+def run_robot(args: argparse.Namespace, level) -> int:
+    """Romeo plays `level` in the simulation, vision in the loop; prints the summary."""
+    import math
+
+    from app.control.run import MazeRunConfig, run_maze
+
+    if not (math.isfinite(args.max_time) and 1.0 <= args.max_time <= 3600.0):
+        raise UsageError(f"--max-time must be in [1, 3600] s, got {args.max_time!r}")
+    if not (math.isfinite(args.bias_scale) and 0.0 <= args.bias_scale <= 3.0):
+        raise UsageError(f"--bias-scale must be in [0, 3], got {args.bias_scale!r}")
+    config = MazeRunConfig(level=level, bias=args.bias, bias_scale=args.bias_scale, seed=args.sim_seed,
+                           target=args.target, scheme=args.scheme, max_sim_time_s=args.max_time,
+                           record=None if args.record is None else Path(args.record))
+    result = run_maze(config)
+    out = result.as_dict()
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key, value in out.items():
+            if isinstance(value, float):
+                value = round(value, 3)
+            print(f"{key:<28} {value}")
     return 0 if result.solved else 1

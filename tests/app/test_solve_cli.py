@@ -63,10 +63,28 @@ def test_missing_level_lists_the_shipped_levels():
     assert proc.returncode == 2 and "01_first_steps" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_solve_without_game_only_says_the_robot_run_is_not_available_yet():
-    proc = _solve("--maze", "first_steps")
-    assert proc.returncode == 2
-    assert proc.stderr.strip() == "romeo-maze solve: error: the robot run is not available yet; use --game-only"
+def test_robot_solve_prints_the_summary_as_json_and_records_the_plots(tmp_path):
+    """The main job: Romeo plays the default level, vision in the loop, paper bias (short run)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "app.cli", "solve", "--json", "--max-time", "4", "--record", str(tmp_path)],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert "Traceback" not in proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in ("solved", "sim_time_s", "wall_time_s", "loop_hz", "falls", "start_pose_error_mm",
+                "start_pose_error_deg", "max_internal_force_n", "min_joint_limit_margin_rad", "track_losses"):
+        assert key in out
+    assert out["bias"] == "paper" and out["level"] == "first steps"
+    assert proc.returncode == (0 if out["solved"] else 1)
+    assert out["sim_time_s"] == pytest.approx(4.0, abs=0.1)
+    for name in ("task_error.png", "joint_velocities.png", "ball_path.png", "internal_force.png", "camera.gif"):
+        assert (tmp_path / name).stat().st_size > 1000, name
+
+
+@pytest.mark.parametrize("option", [["--bias-scale", "-1"], ["--max-time", "nan"], ["--bias", "wrong"]])
+def test_bad_robot_options_are_one_line_errors(option):
+    proc = _solve(*option)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "error:" in proc.stderr
 
 
 def test_a_bad_option_value_is_a_usage_error():
