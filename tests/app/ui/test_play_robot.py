@@ -31,8 +31,9 @@ def test_person_tilts_the_tray_through_romeos_visual_servoing(browser, tmp_path,
         page.goto(play.url, timeout=30_000)
         first = wait_for(lambda: eye_sources(page), timeout=60)
         wait_for(lambda: eye_sources(page) - first, timeout=30)
-        page.get_by_role("button", name="You play").click()  # while Romeo is still getting ready
-        wait_for(lambda: phase(page) == "play", timeout=60)
+        page.get_by_role("button", name="You play").click()  # maybe while Romeo is still calibrating
+        page.get_by_role("button", name="Restart").click()   # Romeo may have solved the level already
+        wait_for(lambda: phase(page) == "play" and "You play ·" in page.inner_text("body"), timeout=60)
         page.evaluate(HOLD_BUTTON, "→")
         wait_for(lambda: readouts(page)["asked_y"] < -3.0, timeout=20)   # the session took the command
         wait_for(lambda: readouts(page)["tilt_y"] < -3.0, timeout=30)    # Romeo tilted the tray (vision)
