@@ -14,7 +14,8 @@ The sequence of [Claudio16] §V-B, each step a phase:
    6 mm and 2° for a few frames.
 4. ``play``: the game engine thread steps the ball on the maze registered to the tracked picture,
    with gravity from tMo = tMc(q)·cMo (vision composed with the head's believed kinematics); the
-   auto-player's (or a person's) tilt gives the desired pose tMo* = tMo_start·[R(tilt) | 0].
+   auto-player's (or a person's) tilt gives the desired pose tMo* = tMo_start·[R(tilt) | 0]
+   (about the maze's centre, `game.engine.desired_tray_pose`).
 5. ``lost``: the picture is not tracked: the arms stop at once, the game pauses, the tracker
    re-detects; the previous phase resumes when the picture is seen again.
 6. ``won`` → ``returning``: the tray goes back to the start pose, then ``done``.
@@ -31,14 +32,14 @@ import numpy as np
 import pinocchio as pin
 
 from app.control.game_thread import GameThread
-from app.control.perception import MazePerception
+from app.control.perception import MazePerception, se3_mean
 from app.control.session import Mode, Phase, clamp_tilt
 from app.robot.base import Frame, JointState
 from app.robot.model import RomeoModel
 from app.robot.romeo import ARM, CAMERA_FRAME, GAZE, SIDES, WRIST_FRAME, Side
 from game.autoplayer import AutoPlayer, PlayerConfig
-from game.engine import GameEngine, GameState
-from game.gravity import Tilt, tilt_rotation
+from game.engine import GameEngine, GameState, desired_tray_pose
+from game.gravity import Tilt
 from game.level import LevelSpec
 from servo.gain import AdaptiveGain
 from servo.law import ContinuityTerm
@@ -131,11 +132,6 @@ def flat_pose(tMo: pin.SE3) -> pin.SE3:
     z = np.array([0.0, 0.0, -1.0])
     R = np.column_stack([x, np.cross(z, x), z])
     return pin.SE3(R, tMo.translation.copy())
-
-
-def tilted(tMo_start: pin.SE3, tilt: Tilt) -> pin.SE3:
-    """tMo* = tMo_start · [mRm*(tilt) | 0]: the start pose tilted about its own axes (oRm = I)."""
-    return tMo_start * pin.SE3(tilt_rotation(tilt), np.zeros(3))
 
 
 def scale_into_limits(q_dot: np.ndarray, v_max: np.ndarray) -> np.ndarray:
@@ -331,8 +327,6 @@ class MazeDemo:
         if det.found and det.cMo is not None and self.cMo is not None:
             cal.samples.append(det.cMo.inverse() * self.cMo)
         if len(cal.samples) >= cfg.calibration_frames:
-            from app.control.perception import se3_mean
-
             self.hMo[side] = se3_mean(cal.samples)
             if cal.side_index == 0:
                 self._calib = _Calibration(side_index=1, started_at=frame.stamp)
@@ -369,8 +363,9 @@ class MazeDemo:
         if self.mode == "human":
             self.tilt_command = self.human_tilt
         elif self.game_state is not None:
-            self.tilt_command = self.player.command(self.game_state.ball_m, self.game_state.ball_v_m)
-        return tilted(self.tMo_start, self.tilt_command)
+            gs = self.game_state
+            self.tilt_command = self.player.command(gs.ball_m, gs.ball_v_m, gs.stamp, gs.g_m)
+        return pin.SE3(desired_tray_pose(self.tMo_start.homogeneous, self.tilt_command, self.level.oMm))
 
     def _after_servo(self, e: np.ndarray, stamp: float) -> None:
         cfg = self.config
