@@ -92,11 +92,12 @@ CAMERA_FRAMES: dict[str, str] = {"left_eye": "CameraLeftEye_optical_frame",
                                  "right_eye": "CameraRightEye_optical_frame"}
 """Camera name → optical frame of the derived URDF."""
 
-SOLVER_ITERATIONS = 150
+SOLVER_ITERATIONS = 60
 """PyBullet constraint-solver iterations per step. With PyBullet's default-ish 30 the solver
 stops before the joint motors and the two hand–tray constraints agree, and a moving arm
-back-drives the other one with almost no force; 150 makes the held tray a stiff closed chain
-(the solver exits early once converged, so the cost grows much less than 5×)."""
+back-drives the other one with little force; from about 50 on the held tray is a stiff closed
+chain (one arm moving alone at 0.05 rad/s: 22.1 N after 2 s at 50 iterations, 22.8 N at 150),
+and each iteration costs: 3.9 ms per camera frame of physics at 50, 7.7 ms at 150."""
 
 _COLLIDING_LINKS = ("l_wrist", "r_wrist")
 
