@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from servo.features.cylinder import cylinder_error
 from servo.gain import Gain
-from servo.geometry import as_homogeneous, shaped_array
 from servo.law import ContinuityTerm
 from servo.redundancy import JointLimits
-from servo.tasks.task import Command, Task, _task_velocity, check_jacobian_product, check_options
+from servo.tasks.pbvs import frame_task, frame_velocity
+from servo.tasks.task import Command, Task
 
 
 def cylinder_task(hdMh: object, hVw: object, wJw: object, *, check: bool = True) -> Task:
@@ -22,16 +22,7 @@ def cylinder_task(hdMh: object, hVw: object, wJw: object, *, check: bool = True)
 
     Arguments as in `servo.tasks.pbvs.pbvs_task`.
     """
-    if not check:
-        e, L = cylinder_error(hdMh, check=False)
-        return Task(e, L @ (hVw @ wJw))  # type: ignore[operator]
-    M = as_homogeneous(hdMh, "hdMh")
-    hVw = shaped_array(hVw, (6, 6), "hVw")
-    wJw = shaped_array(wJw, (6, None), "wJw")
-    e, L = cylinder_error(M, check=False)
-    J = L @ (hVw @ wJw)
-    check_jacobian_product(J, hVw=hVw, wJw=wJw)
-    return Task(e, J)
+    return frame_task(cylinder_error, hdMh, hVw, wJw, check=check)
 
 
 def cylinder_velocity(
@@ -50,7 +41,4 @@ def cylinder_velocity(
 ) -> Command:
     """Joint velocities (`Command`) of the cylinder task, with LPO + joint-limit avoidance when
     `q` and `limits` are given (see `servo.tasks.pbvs.arm_velocity`)."""
-    e, J = cylinder_task(hdMh, hVw, wJw, check=check)
-    if check:
-        q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
-    return _task_velocity(J, e, gain, q, limits, None, None, continuity, t, e0, e1)  # type: ignore[arg-type]
+    return frame_velocity(cylinder_task(hdMh, hVw, wJw, check=check), gain, q, limits, continuity, t, e0, e1, check)

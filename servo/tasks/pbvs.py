@@ -27,16 +27,30 @@ def pbvs_task(hdMh: object, hVw: object, wJw: object, *, check: bool = True) -> 
     from the wrist to h (`twist_transform(hMw)`); wJw: wrist Jacobian (6, n) in the wrist frame.
     With `check=False` the arguments must already be valid float arrays (fast path).
     """
+    return frame_task(pose_error, hdMh, hVw, wJw, check=check)
+
+
+def frame_task(feature, hdMh: object, hVw: object, wJw: object, *, check: bool = True) -> Task:
+    """Task(e, J = L·hVw·wJw) of a frame carried by an arm, for a feature e, L = feature(hdMh)
+    (`pose_error` for the PBVS, `cylinder_error` for the 5-DOF task)."""
     if not check:
-        e, L = pose_error(hdMh, check=False)
+        e, L = feature(hdMh, check=False)
         return Task(e, L @ (hVw @ wJw))  # type: ignore[operator]
     M = as_homogeneous(hdMh, "hdMh")
     hVw = shaped_array(hVw, (6, 6), "hVw")
     wJw = shaped_array(wJw, (6, None), "wJw")
-    e, L = pose_error(M, check=False)
+    e, L = feature(M, check=False)
     J = L @ (hVw @ wJw)
     check_jacobian_product(J, hVw=hVw, wJw=wJw)
     return Task(e, J)
+
+
+def frame_velocity(task: Task, gain: Gain, q, limits, continuity, t, e0, e1, check: bool) -> Command:
+    """The law + LPO + joint-limit avoidance for a `frame_task` (shared by the PBVS and cylinder tasks)."""
+    e, J = task
+    if check:
+        q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
+    return _task_velocity(J, e, gain, q, limits, None, None, continuity, t, e0, e1)  # type: ignore[arg-type]
 
 
 def arm_velocity(
@@ -57,8 +71,5 @@ def arm_velocity(
     joint-limit avoidance when `q` and `limits` are given. Arguments as in `pbvs_task` and
     `servo.tasks.task.task_velocity`; `check=False` skips all validation (fast path).
     """
-    e, J = pbvs_task(hdMh, hVw, wJw, check=check)
-    if check:
-        q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
-    return _task_velocity(J, e, gain, q, limits, None, None, continuity, t, e0, e1)  # type: ignore[arg-type]
+    return frame_velocity(pbvs_task(hdMh, hVw, wJw, check=check), gain, q, limits, continuity, t, e0, e1, check)
 
