@@ -24,7 +24,7 @@ import pinocchio as pin
 from app.control.maze_demo import MazeDemo, MazeDemoConfig
 from app.control.perception import MazePerception
 from app.control.recorder import ar_view
-from app.control.run import CAMERA, make_bias
+from app.control.run import CAMERA, JointHistory, make_bias
 from app.control.session import BIAS_PRESETS, MazeSession, Mode, SessionSnapshot
 from app.errors import UsageError
 from app.robot.romeo import SIDES
@@ -60,7 +60,9 @@ class RobotSession(MazeSession):
     # --- construction (control thread or __init__) -------------------------------------------
     def _build(self) -> None:
         self.sim = SimRobot(SimConfig(seed=self._seed, bias=make_bias(self._bias, self._bias_scale),
-                                      realtime=self._realtime, image_noise_std=1.0))
+                                      realtime=self._realtime, image_noise_std=1.0,
+                                      latency_frames=1, async_render=True))
+        self._history = JointHistory()
         self._truth = self.sim.truth()  # display of the world only
         self.robot = self.sim.start()
         model = self.sim.model()
@@ -83,7 +85,8 @@ class RobotSession(MazeSession):
                 self._apply_commands()
                 self.sim.step_frame()
                 frame = self.sim.image(CAMERA)
-                joints = self.sim.joint_state(self.demo.model.joint_names)
+                self._history.add(self.sim.joint_state(self.demo.model.joint_names))
+                joints = self._history.at(frame.stamp)  # the joints of the image's instant
                 out = self.demo.step(frame, joints)
                 self.sim.set_joint_velocities(out.names, out.q_dot)
                 snap = self._make_snapshot(frame.image, out.q_dot, joints)

@@ -10,6 +10,7 @@ truth is read here for evaluation only (internal force of the tray's closed chai
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -20,6 +21,7 @@ import pinocchio as pin
 from app.control.maze_demo import MazeDemo, MazeDemoConfig, SlaveScheme
 from app.control.perception import MazePerception
 from app.control.recorder import Recorder
+from app.robot.base import JointState
 from app.robot.bias import CalibrationBias
 from app.robot.romeo import SIDES
 from app.robot.sim.backend import SimConfig, SimRobot
@@ -37,6 +39,29 @@ def default_level() -> LevelSpec:
     from game.level import load_level
 
     return load_level(ASSETS_DIR / "levels" / f"{DEFAULT_LEVEL}.toml")
+
+
+class JointHistory:
+    """The last few joint readings, to give the controller the one taken with its image.
+
+    The camera has one frame of latency (the image of frame k arrives at frame k + 1, as on a real
+    robot, and lets the simulation render it while the controller works): the kinematics that
+    compose tMo = tMc(q)·cMo must use the joints of the image's instant, not the latest ones.
+    """
+
+    def __init__(self, size: int = 4) -> None:
+        self._states: deque[JointState] = deque(maxlen=size)
+
+    def add(self, state: JointState) -> None:
+        self._states.append(state)
+
+    def at(self, stamp: float) -> JointState:
+        """The reading stamped `stamp`, or the latest one before it (the latest if none)."""
+        best = self._states[-1]
+        for state in reversed(self._states):
+            if state.stamp <= stamp + 1e-9:
+                return state
+        return best
 
 
 def make_bias(preset: str, scale: float = 1.0) -> CalibrationBias:
@@ -81,6 +106,9 @@ class MazeRunConfig:
     """Image noise (grey levels, std)."""
     encoder_noise_std: float = 0.0002
     """Joint encoder noise (rad, std)."""
+    async_render: bool = True
+    """Render the eye in a child process while the controller works (same images; see
+    `app.robot.sim.render_process`); the camera has one frame of latency either way."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -94,8 +122,11 @@ class MazeRunResult:
     game_time_s: float | None
     """Time from the game's start to the goal (s), None if unsolved."""
     wall_time_s: float
+    """Wall-clock time of the control loop (s)."""
+    setup_s: float
+    """Wall-clock time to set up the controller (vision references, models) before the loop (s)."""
     loop_hz: float
-    """Control iterations per wall-clock second."""
+    """Control iterations per wall-clock second of the loop (physics, rendering, vision, control, game)."""
     iterations: int
     falls: int
     start_pose_error_mm: float | None
@@ -127,8 +158,9 @@ class MazeRunResult:
 def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None) -> MazeRunResult:
     """Play `config.level` with simulated Romeo, vision in the loop; see the module docstring."""
     bias = make_bias(config.bias, config.bias_scale)
-    sim = SimRobot(SimConfig(seed=config.seed, bias=bias, target=config.target,
-                             image_noise_std=config.image_noise_std, encoder_noise_std=config.encoder_noise_std))
+    sim = SimRobot(SimConfig(seed=config.seed, bias=bias, target=config.target, latency_frames=1,
+                             async_render=config.async_render, image_noise_std=config.image_noise_std,
+                             encoder_noise_std=config.encoder_noise_std))
     truth = sim.truth()  # evaluation only: never handed to the controller
     demo_config = demo_config or MazeDemoConfig(scheme=config.scheme)
     if demo_config.scheme != config.scheme:
@@ -136,7 +168,7 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
 
         demo_config = replace(demo_config, scheme=config.scheme)
     recorder = Recorder() if config.record is not None else None
-    wall0 = time.perf_counter()
+    setup0 = time.perf_counter()
     iterations = 0
     margin = np.inf
     start_truth_deg = None
@@ -148,6 +180,8 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
         demo = MazeDemo(model, wMh, MazePerception(intrinsics, target_kind=config.target), config.level, demo_config)
         names = demo.names
         q_min, q_max = robot.position_limits(names)
+        history = JointHistory()
+        wall0 = time.perf_counter()  # the loop's clock: setup (scene, vision references) excluded
         try:
             while robot.time() < config.max_sim_time_s:
                 stamp = robot.step_frame()
@@ -158,7 +192,8 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
                         occluded_since = stamp
                     if occluded_since is not None and stamp < occluded_since + dur:
                         frame = frame._replace(image=np.full_like(frame.image, 40))
-                joints = robot.joint_state(model.joint_names)
+                history.add(robot.joint_state(model.joint_names))
+                joints = history.at(frame.stamp)
                 out = demo.step(frame, joints)
                 robot.set_joint_velocities(out.names, out.q_dot)
                 iterations += 1
@@ -178,9 +213,10 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
                     demo.failed = "the tray slipped out of a hand"
                     break
         finally:
+            wall = time.perf_counter() - wall0
             robot.stop()
             demo.close()
-    wall = time.perf_counter() - wall0
+    setup = wall0 - setup0
     game = demo.game_state
     solved = game is not None and game.status == "won"
     files: list[str] = []
@@ -193,6 +229,7 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
         sim_time_s=float(sim.time()),
         game_time_s=float(game.elapsed) if solved else None,
         wall_time_s=wall,
+        setup_s=setup,
         loop_hz=iterations / wall if wall > 0 else 0.0,
         iterations=iterations,
         falls=int(game.falls) if game is not None else 0,

@@ -49,7 +49,7 @@ def test_a_one_second_occlusion_is_survived():
 def test_the_same_seed_gives_the_same_run():
     config = MazeRunConfig(level=default_level(), bias="paper", seed=7, max_sim_time_s=4.0, image_noise_std=2.0)
     a, b = run_maze(config).as_dict(), run_maze(config).as_dict()
-    for key in ("wall_time_s", "loop_hz", "files"):
+    for key in ("wall_time_s", "setup_s", "loop_hz", "files"):
         a.pop(key), b.pop(key)
     assert a == b
 

@@ -39,6 +39,7 @@ from app.robot.sim.clock import SimClock
 from app.robot.sim.grasp import Grasps, link_pose
 from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture, ready_posture
 from app.robot.sim.render import SceneRenderer
+from app.robot.sim.render_process import RenderProcess
 from servo.camera import CameraIntrinsics
 
 _CAMERA_SIDE: dict[str, Side] = {"left_eye": "left", "right_eye": "right"}
@@ -71,6 +72,10 @@ class SimConfig:
     preset: Literal["maze", "grasp"] = "maze"
     """"maze": the tray held in both hands (holding posture); "grasp": arms free (`holding.ready_posture`),
     looking at the box and the can on the table, in reach."""
+    async_render: bool = False
+    """Render the left eye in a child process, overlapping the controller's work (needs
+    latency_frames=1: the image of frame k is ready while frame k + 1 is processed); see
+    `app.robot.sim.render_process`. The other cameras render in-process."""
     effort_scale: float = 1.0
     """Joint motor force cap = effort_scale × the URDF's effort limit (1: the URDF's; the light tray
     needs no more: WristPitch's 0.6 N·m holds it)."""
@@ -91,6 +96,9 @@ class SimConfig:
             raise RobotError(f"encoder_noise_std must be within [0, 0.05] rad, got {self.encoder_noise_std!r}")
         if self.latency_frames not in (0, 1):
             raise RobotError(f"latency_frames must be 0 or 1, got {self.latency_frames!r}")
+        if self.async_render and self.latency_frames != 1:
+            raise RobotError("async_render renders frame k while the controller works on frame k - 1: "
+                             "it needs latency_frames=1")
         if self.target not in ("blobs", "aruco"):
             raise RobotError(f"target must be 'blobs' or 'aruco', got {self.target!r}")
         if self.preset not in ("maze", "grasp"):
@@ -111,6 +119,8 @@ class SimRobot(Robot):
         self.config = config = config if config is not None else SimConfig()
         self.physics = scene.build_physics(physics_hz=config.physics_hz, preset=config.preset)
         self.renderer = SceneRenderer(target_kind=config.target)
+        self._render_process = RenderProcess(config.target) if config.async_render else None
+        self._pending: tuple[int, float] | None = None  # (frame index, stamp) being rendered there
         self.clock = SimClock(1.0 / config.physics_hz, realtime=config.realtime)
         self._rng = np.random.default_rng(config.seed)
         self._true_model = RomeoModel.build()
@@ -238,11 +248,16 @@ class SimRobot(Robot):
         q_dot.flags.writeable = False
         return JointState(names=names, q=q, q_dot=q_dot, stamp=self.clock.time())
 
-    def _render(self, camera: str) -> np.ndarray:
+    def _object_poses(self) -> dict[str, pin.SE3]:
         ph = self.physics
-        poses = {name: link_pose(ph.client, ph.bodies[name], -1) for name in ("tray", "box", "can")}
-        self.renderer.set_state(self._true_q(), dict(self._closure), poses)
-        image = self.renderer.render(self._true_tMc(camera), self._true_intrinsics[camera])
+        return {name: link_pose(ph.client, ph.bodies[name], -1) for name in ("tray", "box", "can")}
+
+    def _render(self, camera: str) -> np.ndarray:
+        self.renderer.set_state(self._true_q(), dict(self._closure), self._object_poses())
+        return self._finish_image(self.renderer.render(self._true_tMc(camera), self._true_intrinsics[camera]))
+
+    def _finish_image(self, image: np.ndarray) -> np.ndarray:
+        """The camera's own effects on a rendered image: noise, then read-only."""
         if self.config.image_noise_std > 0:
             # Gaussian pixel noise, drawn from a seeded bank of noise images (drawing 230 k normal
             # samples per frame would cost more than the render): one bank image per frame, chosen
@@ -271,8 +286,34 @@ class SimRobot(Robot):
                                index=self._frame_index))
         return queue[-1]
 
+    _ASYNC_CAMERA = "left_eye"
+
+    def _submit_render(self) -> None:
+        """Send the current state of frame `_frame_index` to the render process."""
+        poses = {name: M.homogeneous for name, M in self._object_poses().items()}
+        self._render_process.submit(self._true_q(), dict(self._closure), poses,
+                                    self._true_tMc(self._ASYNC_CAMERA).homogeneous,
+                                    self._true_intrinsics[self._ASYNC_CAMERA])
+        self._pending = (self._frame_index, self.clock.time())
+
+    def _collect_render(self) -> None:
+        """Take the render process's image of the pending frame into the camera's queue."""
+        if self._pending is None:
+            return
+        index, stamp = self._pending
+        self._pending = None
+        image = self._finish_image(self._render_process.result())
+        queue = self._frames.setdefault(self._ASYNC_CAMERA, deque(maxlen=2))
+        queue.append(Frame(image=image, stamp=stamp, camera=self._ASYNC_CAMERA, index=index))
+
     def image(self, camera: str) -> Frame:
         camera = self._camera(camera)
+        if self._render_process is not None and camera == self._ASYNC_CAMERA:
+            queue = self._frames.get(camera)
+            if not queue:  # the first frame: nothing older to give, wait for it
+                self._collect_render()
+                queue = self._frames[camera]
+            return queue[-1]
         latest = self._capture(camera)
         if self.config.latency_frames == 1:
             queue = self._frames[camera]
@@ -334,6 +375,9 @@ class SimRobot(Robot):
             self.step_physics(pace=False)
         self.clock.advance(0)  # interactive: wait for the wall clock once per frame
         self._frame_index += 1
+        if self._render_process is not None:
+            self._collect_render()  # frame k - 1, rendered while the controller worked on k - 2
+            self._submit_render()
         return self.clock.time()
 
     # ------------------------------------------------------------------ life cycle
@@ -346,6 +390,8 @@ class SimRobot(Robot):
             return
         self.stop()
         self._closed = True
+        if self._render_process is not None:
+            self._render_process.close()
         if p.isConnected(self.physics.client):
             p.disconnect(self.physics.client)
         self.renderer.close()

@@ -1,0 +1,127 @@
+"""The eye camera's renderer in a child process, so that rendering overlaps the control.
+
+PyBullet holds Python's GIL while it steps or renders, so a render thread would gain nothing; a
+process does. With `SimConfig(async_render=True)` the simulation submits the state of frame k
+(joint positions, hand closures, object poses, the true camera pose and intrinsics) at the end
+of `step_frame`, and the child renders it while the controller works on frame k − 1: the camera
+then has one frame of latency (`latency_frames=1`), as a real camera pipeline does. The image
+depends only on the submitted state, so a seeded run stays reproducible.
+
+The child runs `_serve` in a fresh interpreter: states and images go over its stdin and a private
+copy of its stdout, pickled (PyBullet's own prints go to stderr).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import select
+import subprocess
+import sys
+from typing import Any
+
+import numpy as np
+
+from app.errors import RobotError
+from servo.camera import CameraIntrinsics
+
+#: Seconds to wait for the child to start (it builds its own PyBullet scene) or to render.
+START_TIMEOUT_S = 90.0
+RENDER_TIMEOUT_S = 30.0
+
+
+class RenderProcess:
+    """A `SceneRenderer` in a child process: `submit(state)` then, later, `result()`."""
+
+    def __init__(self, target_kind: str) -> None:
+        if target_kind not in ("blobs", "aruco"):
+            raise RobotError(f"target must be 'blobs' or 'aruco', got {target_kind!r}")
+        self.pending = False
+        self._proc: subprocess.Popen | None = subprocess.Popen(
+            [sys.executable, "-c", f"from app.robot.sim.render_process import _serve; _serve({target_kind!r})"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+        )  # buffered pipes: one message in flight at a time, so select() on the fd is exact
+        if self._receive(START_TIMEOUT_S) != "ready":
+            self.close()
+            raise RobotError("the render process did not start")
+
+    def _receive(self, timeout: float) -> Any:
+        assert self._proc is not None and self._proc.stdout is not None
+        ready, _, _ = select.select([self._proc.stdout], [], [], timeout)
+        if not ready:
+            raise RobotError(f"the render process did not answer within {timeout:.0f} s")
+        try:
+            return pickle.load(self._proc.stdout)
+        except EOFError:
+            raise RobotError("the render process stopped") from None
+
+    def submit(self, q: dict[str, float], closure: dict[str, float], poses: dict[str, np.ndarray],
+               tMc: np.ndarray, K: CameraIntrinsics) -> None:
+        """Start rendering this state (poses and tMc as 4×4 arrays in the torso frame)."""
+        if self._proc is None:
+            raise RobotError("the render process is closed")
+        if self.pending:
+            raise RobotError("a render is already pending: take its result first")
+        pickle.dump((q, closure, poses, tMc, K), self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+        self._proc.stdin.flush()
+        self.pending = True
+
+    def result(self) -> np.ndarray:
+        """The image (H, W, 3) BGR uint8 of the submitted state (waits for it)."""
+        if not self.pending:
+            raise RobotError("no render was submitted")
+        self.pending = False
+        return self._receive(RENDER_TIMEOUT_S)
+
+    def close(self) -> None:
+        """Stop the child; harmless twice."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        try:
+            if self.pending:  # drain the render in flight: the child blocks until its image is read
+                self.pending = False
+                self._proc = proc
+                try:
+                    self._receive(RENDER_TIMEOUT_S)
+                finally:
+                    self._proc = None
+            proc.stdin.close()  # the child ends at end of input
+            proc.wait(timeout=5.0)
+        except (OSError, RobotError, subprocess.TimeoutExpired):
+            proc.kill()
+            proc.wait()
+        finally:
+            if proc.stdout is not None:
+                proc.stdout.close()
+
+    def __del__(self) -> None:
+        self.close()
+
+
+def _serve(target_kind: str) -> None:
+    """The child's loop: build a SceneRenderer, render each state read from stdin."""
+    out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # anything printed (PyBullet's banner) goes to stderr, not into the image stream
+    import pinocchio as pin
+
+    from app.robot.sim.render import SceneRenderer
+
+    renderer = SceneRenderer(target_kind=target_kind)
+    pickle.dump("ready", out)
+    out.flush()
+    stdin = sys.stdin.buffer
+    try:
+        while True:
+            try:
+                q, closure, poses, tMc, K = pickle.load(stdin)
+            except EOFError:
+                return
+            renderer.set_state(q, closure, {name: pin.SE3(M) for name, M in poses.items()})
+            pickle.dump(renderer.render(pin.SE3(tMc), K), out, protocol=pickle.HIGHEST_PROTOCOL)
+            out.flush()
+    except (BrokenPipeError, KeyboardInterrupt):
+        return
+    finally:
+        renderer.close()
+

@@ -1,0 +1,30 @@
+"""The eye rendered in a child process gives the same frames as the in-process render."""
+
+import numpy as np
+
+from app.robot.sim.backend import SimConfig, SimRobot
+
+
+def test_async_render_gives_the_same_frames_as_the_in_process_render_with_latency():
+    kw = dict(latency_frames=1, image_noise_std=1.0, seed=3)
+    ref, fast = SimRobot(SimConfig(**kw)), SimRobot(SimConfig(async_render=True, **kw))
+    try:
+        names = ref.joints[:7]
+        for _ in range(5):
+            for robot in (ref, fast):
+                robot.step_frame()
+                robot.set_joint_velocities(names, np.full(7, 0.2))
+            a, b = ref.image("left_eye"), fast.image("left_eye")
+            assert (a.index, a.stamp) == (b.index, b.stamp)
+            assert np.array_equal(a.image, b.image)
+    finally:
+        ref.shutdown()
+        fast.shutdown()
+
+
+def test_shutdown_ends_the_render_process_even_with_a_render_in_flight():
+    robot = SimRobot(SimConfig(latency_frames=1, async_render=True))
+    robot.step_frame()  # a render is in flight
+    proc = robot._render_process._proc
+    robot.shutdown()
+    assert proc.poll() is not None
