@@ -64,14 +64,14 @@ def make_session(args: argparse.Namespace) -> MazeSession:
     session: MazeSession | None = None
     if not args.no_robot:
         try:
-            from app.control.robot_session import RobotSession  # type: ignore[import-not-found]
+            from app.control.robot_session import RobotSession
         except ModuleNotFoundError as exc:
             if not (exc.name or "").startswith("app.control.robot_session"):
                 raise
             print("romeo-maze play: the robot session is not available in this version; "
                   "playing on the ideal tray (--no-robot)", file=sys.stderr)
         else:
-            session = RobotSession(level, key, bias=args.bias)  # the lead's constructor; adapt here
+            session = RobotSession(level, key, bias=args.bias)
     if session is None:
         from app.control.ideal_session import IdealSession
 

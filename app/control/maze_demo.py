@@ -41,14 +41,14 @@ from game.autoplayer import AutoPlayer, PlayerConfig
 from game.engine import GameEngine, GameState, desired_tray_pose
 from game.gravity import Tilt
 from game.level import LevelSpec
+from servo.features.pbvs import pose_error
 from servo.gain import AdaptiveGain
 from servo.law import ContinuityTerm
 from servo.redundancy import JointLimits
 from servo.tasks.dual_arm import master_slave_velocities, object_twist_transform
 from servo.tasks.gaze import gaze_velocity
 from servo.tasks.pbvs import pbvs_task
-from servo.tasks.task import _task_velocity
-from servo.features.pbvs import pose_error
+from servo.tasks.task import Task, task_velocity
 
 SlaveScheme = Literal["master_slave", "independent"]
 
@@ -161,7 +161,6 @@ class MazeDemo:
         self.perception = perception
         self.intrinsics = perception.intrinsics
         self.names: tuple[str, ...] = ARM["left"] + ARM["right"] + GAZE
-        self._q_idx = model.indices(model.joint_names)
         self._arm_idx = {side: model.indices(ARM[side]) for side in SIDES}
         self._gaze_idx = model.indices(GAZE)
         self._limits = {side: JointLimits(q_min=model.q_min(ARM[side]), q_max=model.q_max(ARM[side]), rho=self.config.rho)
@@ -421,13 +420,13 @@ class MazeDemo:
             # its current pose from its believed kinematics tMw(q)·wMh — no coupling of eq. (16).
             e, L = pose_error(odMo.homogeneous, check=False)
             J = L @ (oVw[master] @ wJw[master])
-            q_dot = {master: _task_velocity(J, e, cfg.arm_gain, q_arm[master], self._limits[master], None, None,
-                                            self.continuity[master], t, 0.1, 0.7).q_dot}
+            q_dot = {master: task_velocity(Task(e, J), cfg.arm_gain, q=q_arm[master], limits=self._limits[master],
+                                           continuity=self.continuity[master], t=t).q_dot}
             tMh = model.tMf(data, WRIST_FRAME[slave]) * self.wMh[slave]
             hdMh = (tMod * self.hMo[slave].inverse()).inverse() * tMh
             task = pbvs_task(hdMh.homogeneous, self.wMh[slave].inverse().action, wJw[slave], check=False)
-            q_dot[slave] = _task_velocity(task.J, task.e, cfg.arm_gain, q_arm[slave], self._limits[slave], None,
-                                          None, self.continuity[slave], t, 0.1, 0.7).q_dot
+            q_dot[slave] = task_velocity(task, cfg.arm_gain, q=q_arm[slave], limits=self._limits[slave],
+                                         continuity=self.continuity[slave], t=t).q_dot
             v_o = oVw[master] @ wJw[master] @ q_dot[master]
         return np.concatenate([q_dot["left"], q_dot["right"]]), e, v_o
 
