@@ -315,13 +315,14 @@ class MazeDemo:
     def _calibrate(self, frame: Frame, q: np.ndarray, tMc: pin.SE3) -> np.ndarray:
         cfg, cal = self.config, self._calib
         side: Side = ("right", "left")[cal.side_index]
-        tMh = self.model.tMf(self.data, WRIST_FRAME[side]) * self.wMh[side]
-        cMh_pred = tMc.inverse() * tMh
+        other: Side = "left" if side == "right" else "right"
+        cMh_pred = tMc.inverse() * self.model.tMf(self.data, WRIST_FRAME[side]) * self.wMh[side]
+        cMh_other = tMc.inverse() * self.model.tMf(self.data, WRIST_FRAME[other]) * self.wMh[other]
         self.message = f"calibrating: {side} hand ({len(cal.samples)}/{cfg.calibration_frames})"
         if cMh_pred.translation[2] <= 0.05:
             self.failed = f"the {side} hand target is behind the camera"
             return np.zeros(len(GAZE))
-        det = self.perception.update_hand(frame.image, frame.stamp, side, cMh_pred)
+        det = self.perception.update_hand(frame.image, frame.stamp, side, cMh_pred, cMh_other)
         point = det.cMo.translation if det.found and det.cMo is not None else cMh_pred.translation
         if det.found and det.cMo is not None and self.cMo is not None:
             cal.samples.append(det.cMo.inverse() * self.cMo)

@@ -77,25 +77,35 @@ class MazePerception:
         self.last_tray = self.tray.update(image, self.intrinsics, stamp)
         return self.last_tray
 
-    def update_hand(self, image: np.ndarray, stamp: float, side: Side, cMh_predicted: pin.SE3) -> Detection:
+    def update_hand(self, image: np.ndarray, stamp: float, side: Side, cMh_predicted: pin.SE3,
+                    cMh_other: pin.SE3 | None = None) -> Detection:
         """The `side` hand's target, searched around where `cMh_predicted` (the believed
         kinematics) projects; the prediction also picks the right one of a small plate's two
-        mirror-image poses. Returns cMh, with points in full-image pixels."""
+        mirror-image poses. If it is not there (a large calibration error), the whole image is
+        searched with the other hand's target (`cMh_other`, predicted likewise) masked out.
+        Returns cMh, with points in full-image pixels."""
+        tracker = self.hands[side]
+        tracker.set_prior(cMh_predicted)
         predicted_uv = self.intrinsics.project(cMh_predicted.translation)
-        self.hands[side].set_prior(cMh_predicted)
+        det = Detection.not_found(stamp=stamp)
         window = crop_window(self.intrinsics, predicted_uv, HAND_WINDOW_PX)
-        if window is None:
-            det = Detection.not_found(stamp=stamp)
-        else:
+        if window is not None:
             u0, v0, u1, v1 = window
             sub = np.ascontiguousarray(image[v0:v1, u0:u1])
             K = replace(self.intrinsics, u0=self.intrinsics.u0 - u0, v0=self.intrinsics.v0 - v0,
                         width=u1 - u0, height=v1 - v0)
-            # the tracker's own frame-to-frame state assumes a fixed window: re-detect in each window
-            self.hands[side].reset()
-            det = self.hands[side].update(sub, K, stamp)
+            # the tracker's frame-to-frame state assumes a fixed window: re-detect in each window
+            tracker.reset()
+            det = tracker.update(sub, K, stamp)
             if det.found:
                 det = replace(det, points=det.points + np.array([u0, v0], dtype=float))
+        if not det.found and cMh_other is not None and cMh_other.translation[2] > 0.05:
+            masked = image.copy()
+            other = crop_window(self.intrinsics, self.intrinsics.project(cMh_other.translation), HAND_WINDOW_PX)
+            if other is not None:
+                masked[other[1]:other[3], other[0]:other[2]] = 128
+            tracker.reset()
+            det = tracker.update(masked, self.intrinsics, stamp)
         self.last_hand[side] = det
         return det
 
