@@ -110,6 +110,18 @@ class MazeRunConfig:
     """Render the eye in a child process while the controller works (same images; see
     `app.robot.sim.render_process`); the camera has one frame of latency either way."""
 
+    def __post_init__(self) -> None:
+        from app.errors import UsageError
+
+        if not isinstance(self.level, LevelSpec):
+            raise UsageError("MazeRunConfig.level must be a checked LevelSpec (game.level.load_level)")
+        if not (np.isfinite(self.max_sim_time_s) and self.max_sim_time_s > 0):
+            raise UsageError(f"max_sim_time_s must be > 0 s, got {self.max_sim_time_s!r}")
+        if self.occlusion is not None:
+            t0, dur = self.occlusion
+            if not (np.isfinite(t0) and np.isfinite(dur) and t0 >= 0 and dur > 0):
+                raise UsageError(f"occlusion must be (start ≥ 0 s, duration > 0 s), got {self.occlusion!r}")
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MazeRunResult:
