@@ -5,7 +5,8 @@
 - `joint_velocities.png`: the 14 arm joint velocities over time, as figure 12;
 - `ball_path.png`: the ball's path over the maze;
 - `internal_force.png`: the tray's internal force (ground truth, evaluation only);
-- `camera.gif`: the AR camera view (the maze drawn on the tracked picture).
+- `camera.mp4`: the AR camera view (the maze drawn on the tracked picture), every frame at 15
+  frames/s, and `camera.gif`, a light preview (every third frame, the first 40 s).
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ import numpy as np
 from game.level import LevelSpec
 from game.overlay import draw_maze
 
-#: One AR frame kept every this many camera frames for the GIF.
+#: One AR frame kept every this many camera frames for the GIF preview.
 GIF_EVERY = 3
-#: Most frames in the GIF (the first ones are kept).
-GIF_MAX_FRAMES = 600
+#: Most frames in the GIF preview (the first ones are kept).
+GIF_MAX_FRAMES = 200
+#: Frames per second of the video (the camera's rate).
+VIDEO_FPS = 15.0
 
 
 class Recorder:
@@ -35,6 +38,16 @@ class Recorder:
         self.ball: list[np.ndarray] = []
         self.frames: list[np.ndarray] = []
         self._n = 0
+        self._video = None
+        self._video_path: Path | None = None
+
+    def open_video(self, folder: Path) -> None:
+        """Write the AR view to `folder/camera.mp4` as frames come (call before `add`)."""
+        import cv2
+
+        folder.mkdir(parents=True, exist_ok=True)
+        self._video_path = folder / "camera.mp4"
+        self._video = cv2.VideoWriter(str(self._video_path), cv2.VideoWriter_fourcc(*"mp4v"), VIDEO_FPS, (320, 240))
 
     def add(self, stamp: float, demo, out, frame, internal_force: float) -> None:
         """Record this iteration (demo: the `MazeDemo`, out: its `ControlOutput`, frame: the image)."""
@@ -46,8 +59,13 @@ class Recorder:
         self.force.append(float(internal_force))
         game = demo.game_state
         self.ball.append(np.full(2, np.nan) if game is None or demo.phase not in ("play", "won") else game.ball_m)
-        if self._n % GIF_EVERY == 0 and len(self.frames) < GIF_MAX_FRAMES:
-            self.frames.append(ar_view(frame.image, demo))
+        want_gif = self._n % GIF_EVERY == 0 and len(self.frames) < GIF_MAX_FRAMES
+        if self._video is not None or want_gif:
+            view = ar_view(frame.image, demo)
+            if self._video is not None and view.shape[:2] == (240, 320):
+                self._video.write(view)
+            if want_gif:
+                self.frames.append(view)
 
     def write(self, folder: Path, level: LevelSpec) -> list[str]:
         """Write the figures and the GIF into `folder` (created); the paths written."""
@@ -106,6 +124,11 @@ class Recorder:
         ax.set_title("tray closed chain: internal force (simulator, evaluation only)")
         written.append(self._save(fig, folder / "internal_force.png"))
 
+        if self._video is not None:
+            self._video.release()
+            self._video = None
+            if self._video_path is not None and self._video_path.exists():
+                written.append(str(self._video_path))
         if self.frames:
             import imageio.v2 as imageio
 

@@ -180,6 +180,8 @@ def run_maze(config: MazeRunConfig, *, demo_config: MazeDemoConfig | None = None
 
         demo_config = replace(demo_config, scheme=config.scheme)
     recorder = Recorder() if config.record is not None else None
+    if recorder is not None:
+        recorder.open_video(Path(config.record))
     setup0 = time.perf_counter()
     iterations = 0
     margin = np.inf

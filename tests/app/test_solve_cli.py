@@ -77,7 +77,8 @@ def test_robot_solve_prints_the_summary_as_json_and_records_the_plots(tmp_path):
     assert out["bias"] == "paper" and out["level"] == "first steps"
     assert proc.returncode == (0 if out["solved"] else 1)
     assert out["sim_time_s"] == pytest.approx(4.0, abs=0.1)
-    for name in ("task_error.png", "joint_velocities.png", "ball_path.png", "internal_force.png", "camera.gif"):
+    for name in ("task_error.png", "joint_velocities.png", "ball_path.png", "internal_force.png", "camera.gif",
+                 "camera.mp4"):
         assert (tmp_path / name).stat().st_size > 1000, name
 
 
