@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import socket
 import sys
 import threading
 
@@ -58,6 +59,20 @@ def choose_level(args: argparse.Namespace):
     return load_level(path), key
 
 
+def check_host(host: str) -> None:
+    """UsageError unless this machine can serve on `host` (a name it resolves, an address it has)."""
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise UsageError(f"--host {host!r} is not an address of this machine: {exc}") from None
+    family, _, _, _, address = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            raise UsageError(f"cannot serve on --host {host!r}: {exc.strerror or exc}") from None
+
+
 def make_session(args: argparse.Namespace) -> MazeSession:
     """The session `play` runs: the robot session if available (and not --no-robot), else the ideal tray."""
     level, key = choose_level(args)
@@ -93,17 +108,20 @@ def run(args: argparse.Namespace) -> int:
     if args.host not in ("127.0.0.1", "localhost", "::1"):
         print(f"romeo-maze play: warning: serving on {args.host}: anyone who can reach this machine "
               "can watch and steer the robot", file=sys.stderr)
+    check_host(args.host)
     stop = threading.Event()
 
     def on_signal(signum, frame) -> None:
         stop.set()
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous: dict = {}
     session = app = None
     try:
         session = make_session(args)
         app = MazeApp(session, host=args.host, port=args.port, show_robot=not args.no_3d_robot,
                       scene_rate_hz=args.scene_hz, initial_bias=args.bias)
+        # Ctrl-C / SIGTERM end the wait below once the server is up (before, they interrupt)
+        previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         print(f"romeo-maze play: open {app.url}  (Ctrl-C to stop)", flush=True)
         while not stop.wait(0.5):
             pass

@@ -77,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     if args.maze is not None:
         level = load_level(resolve_level_path(args.maze))
     elif args.seed is not None:
+        if not 0 <= args.seed < 2**31:
+            raise UsageError(f"--seed must be in [0, 2^31), got {args.seed}")
         level = generate_level(args.seed, rows=args.rows, cols=args.cols, loops=args.loops, holes=args.holes)
     else:
         from app.control.run import default_level
@@ -121,10 +123,32 @@ def run_robot(args: argparse.Namespace, level) -> int:
         raise UsageError(f"--max-time must be in [1, 3600] s, got {args.max_time!r}")
     if not (math.isfinite(args.bias_scale) and 0.0 <= args.bias_scale <= 3.0):
         raise UsageError(f"--bias-scale must be in [0, 3], got {args.bias_scale!r}")
+    game_only = [name for name, value, default in (("--video", args.video, None), ("--lag", args.lag, 0.3),
+                                                   ("--time-limit", args.time_limit, None))
+                 if value != default]
+    if game_only:
+        raise UsageError(f"{', '.join(game_only)}: needs --game-only (the robot run takes --max-time, --record)")
+    if args.record is not None:
+        record = Path(args.record)
+        try:
+            record.mkdir(parents=True, exist_ok=True)
+            probe = record / ".romeo-maze-write-test"
+            probe.touch()
+            probe.unlink()
+        except OSError as exc:
+            raise UsageError(f"--record {args.record!r}: cannot write there ({exc.strerror or exc})") from None
+    demo_config = None
+    if args.tilt_limit is not None:
+        from app.control.maze_demo import MazeDemoConfig
+
+        try:
+            demo_config = MazeDemoConfig(scheme=args.scheme, tilt_limit=args.tilt_limit)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
     config = MazeRunConfig(level=level, bias=args.bias, bias_scale=args.bias_scale, seed=args.sim_seed,
                            target=args.target, scheme=args.scheme, max_sim_time_s=args.max_time,
                            record=None if args.record is None else Path(args.record))
-    result = run_maze(config)
+    result = run_maze(config, demo_config=demo_config)
     out = result.as_dict()
     if args.json:
         print(json.dumps(out))

@@ -208,8 +208,12 @@ class MazeDemo:
             self.game_thread.close()
             self.game_thread = None
             self.game_state = None
-        if getattr(self, "phase", None) in ("play", "won", "returning", "done"):
+        phase = getattr(self, "phase", None)
+        if phase in ("play", "won", "returning", "done"):
             self._enter_play()
+        elif phase == "lost" and self._resume_phase in ("play", "won", "returning", "done"):
+            self._enter_play()  # a new game, which starts when the tray is tracked again
+            self.phase, self._resume_phase = "lost", "play"
 
     def restart_game(self) -> None:
         """The ball back at the start: a new engine on the same level (phase play if calibrated)."""

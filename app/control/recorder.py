@@ -48,6 +48,8 @@ class Recorder:
         folder.mkdir(parents=True, exist_ok=True)
         self._video_path = folder / "camera.mp4"
         self._video = cv2.VideoWriter(str(self._video_path), cv2.VideoWriter_fourcc(*"mp4v"), VIDEO_FPS, (320, 240))
+        if not self._video.isOpened():  # no MP4 encoder here: the GIF preview remains
+            self._video = None
 
     def add(self, stamp: float, demo, out, frame, internal_force: float) -> None:
         """Record this iteration (demo: the `MazeDemo`, out: its `ControlOutput`, frame: the image)."""

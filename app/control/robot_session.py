@@ -112,6 +112,7 @@ class RobotSession(MazeSession):
             demo = self.demo
             if kind == "mode":
                 self._mode = demo.mode = value
+                demo.human_tilt = Tilt(0.0, 0.0)  # a person starts from a level tray
             elif kind == "tilt":
                 demo.set_human_tilt(*value)
             elif kind == "restart":
@@ -204,6 +205,11 @@ class RobotSession(MazeSession):
             return
         self._closed.set()
         self._thread.join(timeout=10.0)
+        if self._thread.is_alive():  # the control thread is stuck: stop the robot from here
+            try:
+                self.sim.stop()
+            finally:
+                self._error = self._error or RuntimeError("the control thread did not stop within 10 s")
 
 
 __all__ = ["RobotSession", "Tilt"]

@@ -91,3 +91,11 @@ def test_bad_robot_options_are_one_line_errors(option):
 def test_a_bad_option_value_is_a_usage_error():
     proc = _solve("--maze", "first_steps", "--game-only", "--lag", "-1")
     assert proc.returncode == 2 and "lag" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("option", [["--seed", "-1"], ["--video", "x.mp4"], ["--lag", "1.0"],
+                                    ["--record", "/etc/passwd"], ["--tilt-limit", "2.0"]])
+def test_robot_run_refuses_options_it_cannot_honour_in_one_line(option):
+    proc = _solve(*option)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().splitlines()[-1].startswith("romeo-maze solve: error:")

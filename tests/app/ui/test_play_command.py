@@ -48,3 +48,12 @@ def test_bad_arguments_print_one_line_and_exit_2(capsys, argv, message):
     assert main(["play", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
+
+
+def test_play_refuses_a_host_this_machine_cannot_serve_on():
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "app.cli", "play", "--no-robot", "--host", "10.255.255.1"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "--host" in proc.stderr
