@@ -329,3 +329,20 @@ def _check(level: LevelSpec) -> None:
     if level.start not in distances_to_goal(level):
         row = level.start[0]
         fail(f"unreachable goal: no path from the start (row {row}) to a goal avoiding holes", row)
+
+
+def wall_boxes(level: LevelSpec) -> list[tuple[float, float, float, float]]:
+    """The walls as rectangles (x0, y0, x1, y1) in the maze plane (metres): runs of wall cells per row."""
+    s, boxes = level.cell, []
+    for r, row in enumerate(level.grid):
+        c = 0
+        while c < level.cols:
+            if row[c] != WALL:
+                c += 1
+                continue
+            c0 = c
+            while c < level.cols and row[c] == WALL:
+                c += 1
+            (x0, y0), (x1, y1) = cell_to_maze(level, (r, c0)) - s / 2, cell_to_maze(level, (r, c - 1)) + s / 2
+            boxes.append((float(x0), float(y0), float(x1), float(y1)))
+    return boxes

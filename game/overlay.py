@@ -20,7 +20,7 @@ import numpy as np
 
 from game.errors import GameError
 from game.gravity import Pose, as_matrix
-from game.level import WALL, LevelSpec, cell_to_maze
+from game.level import WALL, LevelSpec, cell_to_maze, wall_boxes
 from servo.camera import CameraIntrinsics
 
 #: Points nearer than this to the camera plane are not drawn (metres).
@@ -55,23 +55,6 @@ def maze_to_image(cMm: Pose, intrinsics: CameraIntrinsics, X_m: np.ndarray) -> n
     Z = X_m @ M[2, :3] + M[2, 3]
     uv[Z < NEAR] = np.nan
     return uv
-
-
-def wall_boxes(level: LevelSpec) -> list[tuple[float, float, float, float]]:
-    """The walls as rectangles (x0, y0, x1, y1) in the maze plane (metres): runs of wall cells per row."""
-    s, boxes = level.cell, []
-    for r, row in enumerate(level.grid):
-        c = 0
-        while c < level.cols:
-            if row[c] != WALL:
-                c += 1
-                continue
-            c0 = c
-            while c < level.cols and row[c] == WALL:
-                c += 1
-            (x0, y0), (x1, y1) = cell_to_maze(level, (r, c0)) - s / 2, cell_to_maze(level, (r, c - 1)) + s / 2
-            boxes.append((float(x0), float(y0), float(x1), float(y1)))
-    return boxes
 
 
 def _fill(image: np.ndarray, uv: np.ndarray, color, edge=None) -> None:

@@ -28,7 +28,7 @@ import pymunk
 
 from game.errors import GameError
 from game.gravity import ROLLING_FACTOR
-from game.level import GOAL, WALL, LevelSpec, cell_to_maze, maze_to_cell
+from game.level import GOAL, LevelSpec, cell_to_maze, maze_to_cell, wall_boxes
 
 BALL, WALL_TYPE, HOLE_TYPE, GOAL_TYPE = 1, 2, 3, 4
 
@@ -134,28 +134,13 @@ class BallPhysics:
     def _build_walls(self) -> None:
         level, s = self.level, self.level.cell
         body = self.space.static_body
-        shapes = []
-        for r, row in enumerate(level.grid):
-            c = 0
-            while c < level.cols:
-                if row[c] != WALL:
-                    c += 1
-                    continue
-                c0 = c
-                while c < level.cols and row[c] == WALL:
-                    c += 1
-                (x0, y0), (x1, y1) = cell_to_maze(level, (r, c0)) - s / 2, cell_to_maze(level, (r, c - 1)) + s / 2
-                shapes.append(pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
-        # A frame one cell thick around the grid: the ball cannot leave even an open-edged grid.
+        # The walls, and a frame one cell thick around the grid: the ball cannot leave even an
+        # open-edged grid.
         W, D = level.size_m
         hw, hd = W / 2, D / 2
-        for x0, y0, x1, y1 in (
-            (-hw - s, -hd - s, hw + s, -hd),
-            (-hw - s, hd, hw + s, hd + s),
-            (-hw - s, -hd, -hw, hd),
-            (hw, -hd, hw + s, hd),
-        ):
-            shapes.append(pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+        frame = [(-hw - s, -hd - s, hw + s, -hd), (-hw - s, hd, hw + s, hd + s), (-hw - s, -hd, -hw, hd), (hw, -hd, hw + s, hd)]
+        shapes = [pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+                  for x0, y0, x1, y1 in [*wall_boxes(level), *frame]]
         for shape in shapes:
             shape.elasticity = self.config.restitution
             shape.friction = self.config.wall_friction

@@ -38,7 +38,7 @@ from app.robot.base import Frame, JointState
 from app.robot.model import RomeoModel
 from app.robot.romeo import ARM, CAMERA_FRAME, GAZE, SIDES, WRIST_FRAME, Side
 from game.autoplayer import AutoPlayer, PlayerConfig
-from game.engine import GameEngine, GameState, desired_tray_pose
+from game.engine import GameEngine, GameState, desired_tray_pose, levelled
 from game.gravity import Tilt
 from game.level import LevelSpec
 from servo.features.pbvs import pose_error
@@ -118,20 +118,6 @@ class ControlOutput(NamedTuple):
     """The dual-arm PBVS error (t, θu) (6,) of this frame, None when it did not run."""
     tracked: bool
     """Whether the tray picture was tracked in this frame."""
-
-
-def flat_pose(tMo: pin.SE3) -> pin.SE3:
-    """The pose at tMo's position, parallel to the ground (z_o = -z_t), its x axis closest to tMo's."""
-    x = tMo.rotation[:, 0].copy()
-    x[2] = 0.0
-    if np.linalg.norm(x) < 1e-6:  # picture standing on its x axis: use y instead
-        y = tMo.rotation[:, 1].copy()
-        y[2] = 0.0
-        x = np.cross(y, [0.0, 0.0, -1.0])
-    x /= np.linalg.norm(x)
-    z = np.array([0.0, 0.0, -1.0])
-    R = np.column_stack([x, np.cross(z, x), z])
-    return pin.SE3(R, tMo.translation.copy())
 
 
 def scale_into_limits(q_dot: np.ndarray, v_max: np.ndarray) -> np.ndarray:
@@ -342,7 +328,7 @@ class MazeDemo:
         return self._gaze(q, point, None)
 
     def _enter_to_start(self) -> None:
-        self.tMo_start = flat_pose(self.tMo)
+        self.tMo_start = pin.SE3(levelled(self.tMo.homogeneous))
         self.phase = "to_start"
         self._converged_frames = 0
         for term in self.continuity.values():

@@ -24,8 +24,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from servo.features.feature import Feature
-from servo.geometry import as_homogeneous
+from servo.features.feature import Feature, pose_matrix
 
 _SKEW_Z = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
@@ -36,12 +35,7 @@ def cylinder_error(cdMc: object, *, check: bool = True) -> Feature:
     Eq. (11)-(12) of [Claudio16]; z = cdRc[:, 2], z_d = (0, 0, 1); twists (v, ω) of c in c.
     cdMc: 4×4 rigid transform or `pin.SE3` (with `check=False`: a valid 4×4 array, unchecked).
     """
-    if check:
-        M = as_homogeneous(cdMc, "cdMc")
-    elif isinstance(cdMc, pin.SE3):
-        M = cdMc.homogeneous
-    else:
-        M = cdMc
+    M = pose_matrix(cdMc, check)
     R = M[:3, :3]
     e = np.empty(6)
     e[:3] = M[:3, 3]

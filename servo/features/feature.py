@@ -5,6 +5,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
+
+from servo.geometry import as_homogeneous
 
 
 class Feature(NamedTuple):
@@ -18,3 +21,11 @@ class Feature(NamedTuple):
     """Error s - s* (k,)."""
     L: np.ndarray
     """Interaction matrix (k, 6): ė = L @ (v, ω)."""
+
+
+def pose_matrix(cdMc: object, check: bool) -> np.ndarray:
+    """cdMc as a 4×4 array: checked (`as_homogeneous`), or, with check=False, only unwrapped from
+    a `pin.SE3` (the tasks' fast path)."""
+    if check:
+        return as_homogeneous(cdMc, "cdMc")
+    return cdMc.homogeneous if isinstance(cdMc, pin.SE3) else cdMc  # type: ignore[return-value]

@@ -26,8 +26,8 @@ import numpy as np
 import pinocchio as pin
 
 from servo.errors import ServoError
-from servo.features.feature import Feature
-from servo.geometry import as_homogeneous, check_array
+from servo.features.feature import Feature, pose_matrix
+from servo.geometry import check_array
 
 
 def pose_error(cdMc: object, *, check: bool = True) -> Feature:
@@ -39,12 +39,7 @@ def pose_error(cdMc: object, *, check: bool = True) -> Feature:
     cdMc: a 4×4 rigid transform or `pin.SE3`. With `check=False` it must be a valid 4×4 float
     array (no validation: the tasks' fast path).
     """
-    if check:
-        M = as_homogeneous(cdMc, "cdMc")
-    elif isinstance(cdMc, pin.SE3):
-        M = cdMc.homogeneous
-    else:
-        M = cdMc
+    M = pose_matrix(cdMc, check)
     R = M[:3, :3]
     e = np.empty(6)
     e[:3] = M[:3, 3]
