@@ -27,7 +27,8 @@ import pinocchio as pin
 
 from servo.camera import CameraIntrinsics
 from servo.vision.detection import Detection, check_image, check_intrinsics
-from servo.vision.refine import PlateTemplate, refine_plate_pose
+from servo.vision.plate_tracker import PlateTracker
+from servo.vision.refine import refine_plate_pose
 from servo.vision.pose import reprojection_rms, se3_from_rvec
 from servo.vision.targets import FourBlobTarget
 
@@ -123,7 +124,7 @@ def _quads(blobs: list[_Blob], red_threshold: float, max_neighbours: int = 7):
             yield Q, diam
 
 
-class FourBlobTracker:
+class FourBlobTracker(PlateTracker):
     """Detects and tracks a `FourBlobTarget`; `update` returns cMh (frame h of the target).
 
     Parameters
@@ -138,28 +139,8 @@ class FourBlobTracker:
 
     def __init__(self, target: FourBlobTarget = FourBlobTarget(), *, max_rms_px: float = 1.5,
                  min_quality: float = 0.05, red_threshold: float = 40.0, dense: bool = False) -> None:
-        self.target = target
-        self.dense = dense
-        self._template = PlateTemplate(target.texture(400), target.plate_size, target.plate_size)
-        self.max_rms_px = max_rms_px
-        self.min_quality = min_quality
+        super().__init__(target, max_rms_px=max_rms_px, min_quality=min_quality, dense=dense)
         self.red_threshold = red_threshold
-        self._last: Detection | None = None
-        self._prior: pin.SE3 | None = None
-
-    def reset(self) -> None:
-        """Forget the track."""
-        self._last = None
-
-    def set_prior(self, cMh: pin.SE3 | None) -> None:
-        """A predicted cMh (e.g. from the arm's kinematics) for detections from scratch.
-
-        A small planar target seen at 320×240 has two nearly equally good poses (IPPE's two
-        solutions, mirror images about the line of sight); without a track the lower reprojection
-        error picks one, which is wrong on a few percent of views. With a prior, the solution
-        nearest to it is kept. The prior stays until replaced (None removes it).
-        """
-        self._prior = cMh
 
     def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
         """The target in `image` (H, W, 3) BGR uint8.

@@ -22,7 +22,8 @@ import pinocchio as pin
 from servo.camera import CameraIntrinsics
 from servo.vision.detection import Detection, check_image, check_intrinsics
 from servo.vision.edges import refine_quad_corners
-from servo.vision.refine import PlateTemplate, refine_plate_pose
+from servo.vision.plate_tracker import PlateTracker
+from servo.vision.refine import refine_plate_pose
 from servo.vision.pose import reprojection_rms, se3_from_rvec
 from servo.vision.targets import ArucoTarget
 
@@ -39,7 +40,7 @@ def _detector(dictionary: int) -> cv2.aruco.ArucoDetector:
     return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(dictionary), params)
 
 
-class ArucoTracker:
+class ArucoTracker(PlateTracker):
     """Detects and tracks one `ArucoTarget` (one id); `update` returns cMh.
 
     Parameters
@@ -53,29 +54,9 @@ class ArucoTracker:
 
     def __init__(self, target: ArucoTarget = ArucoTarget(), *, max_rms_px: float = 1.5,
                  min_quality: float = 0.05, dense: bool = True) -> None:
-        self.target = target
-        self.dense = dense
-        self._template = PlateTemplate(target.texture(400), target.plate_size, target.plate_size)
-        self.max_rms_px = max_rms_px
-        self.min_quality = min_quality
+        super().__init__(target, max_rms_px=max_rms_px, min_quality=min_quality, dense=dense)
         self._detector = _detector(target.dictionary)
         self._cells = self._detector.getDictionary().markerSize + 2
-        self._last: Detection | None = None
-        self._prior: pin.SE3 | None = None
-
-    def reset(self) -> None:
-        """Forget the track."""
-        self._last = None
-
-    def set_prior(self, cMh: pin.SE3 | None) -> None:
-        """A predicted cMh (e.g. from the arm's kinematics) for detections from scratch.
-
-        A small planar target seen at 320×240 has two nearly equally good poses (IPPE's two
-        solutions, mirror images about the line of sight); without a track the lower reprojection
-        error picks one, which is wrong on a few percent of views. With a prior, the solution
-        nearest to it is kept. The prior stays until replaced (None removes it).
-        """
-        self._prior = cMh
 
     def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
         """The marker in `image` (H, W, 3) BGR or (H, W) gray uint8."""
