@@ -15,14 +15,20 @@ from app.sweep.jobs import OCCLUSION_ON, level_of
 
 
 def maze(params: dict[str, Any]) -> dict[str, Any]:
-    """Romeo plays the level headless, vision in the loop (`app.control.run.run_maze`)."""
+    """Romeo plays the level headless, vision in the loop (`app.control.run.run_maze`).
+
+    The eye is rendered in the run's own process (`async_render=False`): the run is the same as
+    `romeo-maze solve`'s, which renders in a child process to overlap the control
+    (`app.robot.sim.render_process`); in a sweep every core is already busy with a run, and the
+    child would only add its start and the images' copies.
+    """
     from app.control.run import MazeRunConfig, run_maze
 
     config = MazeRunConfig(
         level=level_of(params["level"]), bias=params["bias"], bias_scale=params["bias_scale"],
         seed=params["sim_seed"], target=params["target"], scheme=params["scheme"],
         max_sim_time_s=params["max_sim_time_s"], stop_when_won=params["stop_when_won"],
-        occlusion=OCCLUSION_ON if params["occlusion"] == "on" else None,
+        occlusion=OCCLUSION_ON if params["occlusion"] == "on" else None, async_render=False,
     )
     return run_maze(config).as_dict()
 

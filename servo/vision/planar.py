@@ -66,6 +66,45 @@ def _cross2(a: np.ndarray, b: np.ndarray) -> float:
     return float(a[0] * b[1] - a[1] * b[0])
 
 
+_REFERENCE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+"""Reference keypoints by (texture digest, shape, picture size, features): a process detects
+them once per picture (the sweep's runs follow one another in a worker)."""
+
+
+def _reference_keypoints(gray: np.ndarray, picture: PlanarPicture, features: Features,
+                         pyramid: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """Keypoints of the reference (plane metres (N, 2), read-only) and their descriptors, as seen
+    frontally and foreshortened (affine-simulated views, as in ASIFT): SIFT is not invariant to
+    the 40–60° tilt of the tray."""
+    import hashlib
+
+    key = (hashlib.sha1(gray.tobytes()).hexdigest(), gray.shape, picture.width, picture.height, features)
+    if key in _REFERENCE_CACHE:
+        return _REFERENCE_CACHE[key]
+    _, ref_sift = _feature_detectors(features)
+    pts, descs = [], []
+    for level in (1, 2):
+        lvl_img, P = pyramid[min(level, len(pyramid) - 1)]
+        for sx, sy in _SIMULATED_TILTS:
+            view = cv2.resize(lvl_img, None, fx=sx, fy=sy, interpolation=cv2.INTER_AREA) if (sx, sy) != (1, 1) else lvl_img
+            kps, d = ref_sift.detectAndCompute(view, None)
+            if d is None:
+                continue
+            # cv2.resize maps pixel centres: x_view = (x + ½)·s − ½
+            uv = (np.array([k.pt for k in kps]) + 0.5) / [sx, sy] - 0.5
+            pts.append(PlanarTracker._apply(P, uv))
+            descs.append(d)
+    if not descs:
+        raise ServoError("the picture texture has no keypoints: it cannot be detected")
+    ref_xy, ref_desc = np.vstack(pts), np.vstack(descs)
+    ref_xy.flags.writeable = False
+    ref_desc.flags.writeable = False
+    if len(_REFERENCE_CACHE) >= 8:
+        _REFERENCE_CACHE.pop(next(iter(_REFERENCE_CACHE)))
+    _REFERENCE_CACHE[key] = ref_xy, ref_desc
+    return ref_xy, ref_desc
+
+
 class PlanarTracker:
     """Detects and tracks a known planar picture; `update` returns cMo (frame o at its centre).
 
@@ -105,25 +144,8 @@ class PlanarTracker:
             img = cv2.pyrDown(img)
         if features not in ("sift", "orb"):
             raise ServoError(f"features must be 'sift' or 'orb', got {features!r}")
-        self._sift, ref_sift = _feature_detectors(features)
-        pts, descs = [], []
-        # keypoints of the reference as seen frontally and foreshortened (affine-simulated views,
-        # as in ASIFT): SIFT is not invariant to the 40–60° tilt of the tray
-        for level in (1, 2):
-            lvl_img, P = self._pyramid[min(level, len(self._pyramid) - 1)]
-            for sx, sy in _SIMULATED_TILTS:
-                view = cv2.resize(lvl_img, None, fx=sx, fy=sy, interpolation=cv2.INTER_AREA) if (sx, sy) != (1, 1) else lvl_img
-                kps, d = ref_sift.detectAndCompute(view, None)
-                if d is None:
-                    continue
-                # cv2.resize maps pixel centres: x_view = (x + ½)·s − ½
-                uv = (np.array([k.pt for k in kps]) + 0.5) / [sx, sy] - 0.5
-                pts.append(self._apply(P, uv))
-                descs.append(d)
-        if not descs:
-            raise ServoError("the picture texture has no keypoints: it cannot be detected")
-        self._ref_xy = np.vstack(pts)  # (N, 2) plane metres
-        self._ref_desc = np.vstack(descs)
+        self._sift, _ = _feature_detectors(features)
+        self._ref_xy, self._ref_desc = _reference_keypoints(gray, picture, features, self._pyramid)
         self._matcher = _matcher(features)
         self._matcher.add([self._ref_desc])
         cv2.setRNGSeed(RNG_SEED)  # FLANN's randomised kd-trees: the same trees every run

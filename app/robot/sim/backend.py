@@ -142,7 +142,11 @@ class SimRobot(Robot):
         """The child process rendering the left eye (`SimConfig.async_render`), else None."""
         self._pending: tuple[int, float] | None = None  # (frame index, stamp) being rendered there
         self.clock = SimClock(1.0 / config.physics_hz, realtime=config.realtime)
-        self._rng = np.random.default_rng(config.seed)
+        # one generator per noise source: the image noise draws are then the same whichever
+        # process renders (async_render or not) and whenever the encoders are read
+        image_seed, encoder_seed = np.random.SeedSequence(config.seed).spawn(2)
+        self._image_rng = np.random.default_rng(image_seed)
+        self._encoder_rng = np.random.default_rng(encoder_seed)
         self._model = believed_model(config.bias)
         self._intrinsics = {cam: believed_intrinsics(INTRINSICS[side], config.bias) for cam, side in _CAMERA_SIDE.items()}
         self._wMh = {s: believed_wMh(scene.HAND_TARGET_wMh[s], config.bias, s).homogeneous for s in SIDES}
@@ -248,7 +252,7 @@ class SimRobot(Robot):
         q = np.array([s[0] for s in states])
         q_dot = np.array([s[1] for s in states])
         if self.config.encoder_noise_std > 0:
-            q = q + self._rng.normal(0.0, self.config.encoder_noise_std, q.shape)
+            q = q + self._encoder_rng.normal(0.0, self.config.encoder_noise_std, q.shape)
         q.flags.writeable = False
         q_dot.flags.writeable = False
         return JointState(names=names, q=q, q_dot=q_dot, stamp=self.clock.time())
@@ -269,7 +273,7 @@ class SimRobot(Robot):
             # samples per frame would cost more than the render): one bank image per frame, chosen
             # by the seeded generator, added with saturation.
             bank = self._noise_bank(image.shape)
-            noise = bank[int(self._rng.integers(len(bank)))]
+            noise = bank[int(self._image_rng.integers(len(bank)))]
             image = cv2.add(image, noise, dtype=cv2.CV_8U)
         image.flags.writeable = False
         return image
@@ -279,7 +283,7 @@ class SimRobot(Robot):
     def _noise_bank(self, shape: tuple[int, ...]) -> np.ndarray:
         bank = getattr(self, "_noise", None)
         if bank is None or bank.shape[1:] != shape:
-            bank = self._rng.standard_normal((self._NOISE_BANK_SIZE, *shape), dtype=np.float32)
+            bank = self._image_rng.standard_normal((self._NOISE_BANK_SIZE, *shape), dtype=np.float32)
             bank *= self.config.image_noise_std
             self._noise = bank
         return bank

@@ -15,7 +15,7 @@ K [r₁ r₂ t] S (S: texel → metres), and whose depth along a ray is Z = (n·
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -54,6 +54,21 @@ def depth_from_buffer(d: np.ndarray, near: float = NEAR, far: float = FAR) -> np
     return far * near / (far - (far - near) * d)
 
 
+def clip_near(points: np.ndarray, near: float = NEAR) -> np.ndarray:
+    """The part z ≥ near of a convex polygon (3, N) in the optical frame, as a polygon (3, M)
+    (Sutherland–Hodgman against the near plane; M = 0 when it is all behind)."""
+    out = []
+    n = points.shape[1]
+    for k in range(n):
+        a, b = points[:, k], points[:, (k + 1) % n]
+        if a[2] >= near:
+            out.append(a)
+        if (a[2] >= near) != (b[2] >= near):
+            s = (near - a[2]) / (b[2] - a[2])
+            out.append(a + s * (b - a))
+    return np.array(out).T if out else np.zeros((3, 0))
+
+
 @dataclass(frozen=True, slots=True)
 class PlaneLayer:
     """A textured rectangle drawn by a perspective warp; frame p at its centre, z into the surface.
@@ -69,6 +84,8 @@ class PlaneLayer:
     """Extent along x_p (columns) and y_p (rows) (m)."""
     interpolation: int = cv2.INTER_LINEAR
     """OpenCV interpolation of the warp (INTER_NEAREST is about twice as fast, for plain textures)."""
+    _alpha: dict[int, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
+    """Pyramid levels as BGRA, made when a plane crossing the near plane needs them."""
 
     @classmethod
     def from_texture(cls, name: str, texture: np.ndarray, size_m: tuple[float, float], *, normal_t=(0.0, 0.0, -1.0),
@@ -87,7 +104,8 @@ class PlaneLayer:
     def draw(self, cMp: pin.SE3, K: CameraIntrinsics, image: np.ndarray) -> bool:
         """Paint the plane over `image` (H, W, 3), in place. Returns False if it is out of view.
 
-        Painter's order (farthest first) is the caller's job.
+        Painter's order (farthest first) is the caller's job. Only the bounding box of the part of
+        the rectangle in front of the near plane is warped: a plane out of view costs nothing.
         """
         R, t = cMp.rotation, cMp.translation
         n = R[:, 2]
@@ -105,30 +123,41 @@ class PlaneLayer:
         sx, sy = self.size_m[0] / cols, self.size_m[1] / rows
         S = np.array([[sx, 0.0, 0.5 * sx - self.size_m[0] / 2], [0.0, sy, 0.5 * sy - self.size_m[1] / 2], [0, 0, 1]])
         Hm = K.K @ np.column_stack([R[:, 0], R[:, 1], t]) @ S
-        # region of interest: the projected rectangle's bounding box if it is all in front
+        # region of interest: the bounding box of the rectangle's part in front of the near plane
         w2, h2 = self.size_m[0] / 2, self.size_m[1] / 2
         corners = R @ np.array([[-w2, -h2, 0], [w2, -h2, 0], [w2, h2, 0], [-w2, h2, 0]]).T + t[:, None]
-        if np.all(corners[2] > NEAR):
-            u = K.px * corners[0] / corners[2] + K.u0
-            v = K.py * corners[1] / corners[2] + K.v0
-            x0, x1 = max(0, int(np.floor(u.min()))), min(K.width, int(np.ceil(u.max())) + 1)
-            y0, y1 = max(0, int(np.floor(v.min()))), min(K.height, int(np.ceil(v.max())) + 1)
-            if x0 >= x1 or y0 >= y1:
-                return False
-            shift = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
+        front = clip_near(corners)
+        if front.shape[1] < 3:
+            return False
+        u = K.px * front[0] / front[2] + K.u0
+        v = K.py * front[1] / front[2] + K.v0
+        x0, x1 = max(0, int(np.floor(u.min()))), min(K.width, int(np.ceil(u.max())) + 1)
+        y0, y1 = max(0, int(np.floor(v.min()))), min(K.height, int(np.ceil(v.max())) + 1)
+        if x0 >= x1 or y0 >= y1:
+            return False
+        H_roi = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]]) @ Hm
+        roi = image[y0:y1, x0:x1]
+        if front.shape[1] == 4 and np.all(corners[2] > NEAR):
             # BORDER_TRANSPARENT: only the pixels that fall inside the texture are written
-            cv2.warpPerspective(tex, shift @ Hm, (x1 - x0, y1 - y0), dst=image[y0:y1, x0:x1], flags=self.interpolation,
+            cv2.warpPerspective(tex, H_roi, (x1 - x0, y1 - y0), dst=roi, flags=self.interpolation,
                                 borderMode=cv2.BORDER_TRANSPARENT)
             return True
         # part of the plane is behind the camera: keep only the rays that hit it in front
-        warped = cv2.warpPerspective(np.dstack([tex, np.full(tex.shape[:2], 255, np.uint8)]), Hm,
-                                     (K.width, K.height), flags=cv2.INTER_LINEAR,
+        warped = cv2.warpPerspective(self._with_alpha(level), H_roi, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
                                      borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
-        xs = (np.arange(K.width) - K.u0) / K.px
-        ys = (np.arange(K.height) - K.v0) / K.py
+        xs = (np.arange(x0, x1) - K.u0) / K.px
+        ys = (np.arange(y0, y1) - K.v0) / K.py
         mask = (warped[..., 3] > 127) & ((n[0] * xs[None, :] + n[1] * ys[:, None] + n[2]) > 1e-9)
-        np.copyto(image, warped[..., :3], where=mask[..., None])
+        np.copyto(roi, warped[..., :3], where=mask[..., None])
         return bool(mask.any())
+
+    def _with_alpha(self, level: int) -> np.ndarray:
+        """Pyramid level `level` as BGRA, opaque (made once)."""
+        cache = self._alpha
+        if level not in cache:
+            tex = self.pyramid[level]
+            cache[level] = np.dstack([tex, np.full(tex.shape[:2], 255, np.uint8)])
+        return cache[level]
 
     def depth_at(self, cMp: pin.SE3, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Depth Z (m) where the rays of normalised coordinates (x, y) (N,) hit the rectangle; inf elsewhere."""

@@ -145,12 +145,15 @@ def pybullet_to_se3(position, quat_xyzw) -> pin.SE3:
 
 
 def physics_urdf_text() -> str:
-    """The derived URDF reduced for physics: only `ACTIVE_JOINTS` movable, collisions on the wrists only."""
+    """The derived URDF reduced for physics: only `ACTIVE_JOINTS` movable, collisions on the wrists
+    only, no visuals (the renderers draw; PyBullet would parse every visual mesh for nothing)."""
     robot = ET.fromstring(romeo_urdf_text().split("\n", 2)[2])
     for joint in robot.findall("joint"):
         if joint.get("type") != "fixed" and joint.get("name") not in ACTIVE_JOINTS:
             joint.set("type", "fixed")
     for link in robot.findall("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
         if link.get("name") not in _COLLIDING_LINKS:
             for collision in link.findall("collision"):
                 link.remove(collision)

@@ -9,7 +9,9 @@ from app.robot.sim.backend import SimConfig, SimRobot
 
 
 def test_async_render_gives_the_same_frames_as_the_in_process_render_with_latency():
-    kw = dict(latency_frames=1, image_noise_std=1.0, seed=3)
+    """Image and encoder noise included: each has its own seeded generator, so reading the
+    encoders between renders (as the control loop does) draws the same image noise either way."""
+    kw = dict(latency_frames=1, image_noise_std=1.0, encoder_noise_std=0.001, seed=3)
     ref, fast = SimRobot(SimConfig(**kw)), SimRobot(SimConfig(async_render=True, **kw))
     try:
         names = ref.joints[:7]
@@ -20,6 +22,8 @@ def test_async_render_gives_the_same_frames_as_the_in_process_render_with_latenc
             a, b = ref.image("left_eye"), fast.image("left_eye")
             assert (a.index, a.stamp) == (b.index, b.stamp)
             assert np.array_equal(a.image, b.image)
+            qa, qb = ref.joint_state(names), fast.joint_state(names)
+            assert np.array_equal(qa.q, qb.q)
     finally:
         ref.shutdown()
         fast.shutdown()

@@ -105,3 +105,31 @@ def test_a_texel_of_a_plane_layer_lands_on_the_pixel_the_intrinsics_predict():
     w = grey[v, u]
     measured = np.array([np.sum(u * w), np.sum(v * w)]) / w.sum()
     assert np.linalg.norm(measured - predicted) <= 0.5, (measured, predicted)
+
+
+def test_a_plane_crossing_the_near_plane_is_drawn_where_the_rays_hit_it_and_an_unseen_one_not_at_all():
+    """A floor reaching behind the camera, its horizon in the image: the warped region is the set
+    of rays that hit the rectangle in front (a ray cast of `depth_at`), up to its edge pixels; a
+    plane beside the camera, out of view, draws nothing."""
+    import pinocchio as pin
+
+    from app.robot.romeo import LEFT_EYE_INTRINSICS as K
+    from app.robot.sim.render import PlaneLayer
+
+    layer = PlaneLayer.from_texture("floor", np.full((64, 64, 3), 200, np.uint8), (3.0, 3.0))
+    # camera 1 m above the plane's centre, pitched up so that the horizon crosses the image
+    pitch = np.radians(60.0)
+    cMp = pin.SE3(pin.rpy.rpyToMatrix(-pitch, 0.0, 0.0), np.zeros(3)).inverse() * pin.SE3(np.eye(3), np.array([0, 0, 1.0]))
+    image = np.zeros((K.height, K.width, 3), np.uint8)
+    assert layer.draw(cMp, K, image)
+    drawn = image[..., 0] > 0
+    u, v = np.meshgrid(np.arange(K.width), np.arange(K.height))
+    Z = layer.depth_at(cMp, ((u - K.u0) / K.px).ravel(), ((v - K.v0) / K.py).ravel()).reshape(u.shape)
+    hit = np.isfinite(Z)
+    assert 0.2 < hit.mean() < 0.9  # part of the image sees the plane, part the sky above it
+    assert np.count_nonzero(drawn != hit) <= 2 * (K.width + K.height)  # edge pixels only
+
+    beside = pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.array([2.0, 0.0, 0.5]))  # to the side, facing in
+    image[:] = 0
+    assert not layer.draw(beside, K, image)
+    assert not image.any()
