@@ -61,6 +61,14 @@ def _timer(timeout: float | None):
         signal.signal(signal.SIGALRM, previous)
 
 
+def _one_thread() -> None:
+    """OpenCV's own thread pool off: a sweep already runs one run per core, and the runs' threads
+    would only contend for them (the images are the same)."""
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
 def execute(message: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
     """Run one `RunSpec.as_message()` and return its row (never raises for the job's errors).
 
@@ -68,6 +76,7 @@ def execute(message: dict[str, Any], timeout: float | None = None) -> dict[str, 
     run: the simulation closes) and recorded as "timeout".
     """
     t0 = time.perf_counter()
+    _one_thread()
     row: dict[str, Any] = {"index": message["index"], "run_id": message["run_id"], **message["params"]}
     try:
         with _timer(timeout):

@@ -135,6 +135,8 @@ class SceneRenderer:
             if info[2] != p.JOINT_FIXED:
                 self.joint_index[info[1].decode()] = j
         self.finger_mimic = self._finger_mimic(text)
+        self._q: dict[int, float] = {}  # joint index → the position it was last set to
+        self._sky: np.ndarray | None = None  # the background image, copied under each render
         self._textures: dict[str, int] = {}
         self._rgba: dict[int, list[float]] = {}
         self._shown: dict[str, bool] = {}
@@ -242,13 +244,14 @@ class SceneRenderer:
         and, optionally, the person's billboard tMp ("person", default: where it was)."""
         c = self.client
         poses = dict(poses)
-        for name, value in q.items():
-            j = self.joint_index.get(name)
-            if j is not None:
-                p.resetJointState(self.robot, j, value, physicsClientId=c)
+        targets = {j: value for name, value in q.items() if (j := self.joint_index.get(name)) is not None}
         for side, closure in hand_closure.items():
             for name, gain, offset in self.finger_mimic[side]:
-                p.resetJointState(self.robot, self.joint_index[name], offset + gain * closure, physicsClientId=c)
+                targets[self.joint_index[name]] = offset + gain * closure
+        for j, value in targets.items():
+            if self._q.get(j) != value:  # a joint that has not moved is not set again
+                p.resetJointState(self.robot, j, value, physicsClientId=c)
+                self._q[j] = value
         for side in SIDES:
             state = p.getLinkState(self.robot, self.link_index[WRIST_FRAME[side]], computeForwardKinematics=True,
                                    physicsClientId=c)
@@ -296,8 +299,10 @@ class SceneRenderer:
             lightSpecularCoeff=0.0, flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
         rgba = np.asarray(rgba, np.uint8).reshape(K.height, K.width, 4)
         depth = np.asarray(depth, np.float32).reshape(K.height, K.width)
-        image = np.empty((K.height, K.width, 3), np.uint8)
-        image[:] = SKY_BGR
+        if self._sky is None or self._sky.shape[:2] != (K.height, K.width):
+            self._sky = np.empty((K.height, K.width, 3), np.uint8)
+            self._sky[:] = SKY_BGR
+        image = self._sky.copy()
         tMc_inv = tMc.inverse()
         drawn = []
         for name in PAINTER_ORDER:
