@@ -33,17 +33,21 @@ Bad commands (unknown joint or camera names, wrong array lengths, non-finite val
 from __future__ import annotations
 
 import abc
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from app.errors import RobotError
+from app.robot.bias import CalibrationBias, believed_intrinsics, believed_model, believed_wMh
 
 if TYPE_CHECKING:
+    import pinocchio as pin
+
     from app.robot.model import RomeoModel
     from servo.camera import CameraIntrinsics
 
+from app.robot.romeo import CAMERA_SIDE, INTRINSICS  # noqa: E402
 from app.robot.romeo import SIDES as SIDES  # noqa: E402  (one place: app.robot.romeo)
 from app.robot.romeo import Side as Side  # noqa: E402
 from app.robot.romeo import check_side as check_side  # noqa: E402  (a ModelError, which is a RobotError)
@@ -229,3 +233,89 @@ def check_vector(values: np.ndarray, n: int, what: str) -> np.ndarray:
         bad = [i for i in range(n) if not np.isfinite(v[i])]
         raise RobotError(f"{what} must be finite, got non-finite values at indices {bad}: {v[bad]}")
     return v
+
+
+class RomeoBackend(Robot):
+    """What both Romeo backends (`SimRobot`, `NaoqiRobot`) share: the description and the beliefs,
+    answered from tables set once by `_describe`, and the checks of names that stop the robot
+    before raising.
+
+    A backend calls `_describe` in its `__init__`, implements the rest of `Robot`, and may
+    override `_check_open` (refuse calls once shut down) and `_fail` (how it stops first).
+    """
+
+    def _describe(self, joints: Sequence[str], limits: Mapping[str, Sequence[float]], bias: CalibrationBias,
+                  wMh: Mapping[Side, pin.SE3]) -> None:
+        """Set the tables: the commanded `joints`, their `limits` {name: (q_min, q_max, v_max, …)}
+        (rad, rad/s), and the beliefs under `bias` — the believed model, each camera's intrinsics
+        (`CAMERA_SIDE`, `INTRINSICS`) and wMĥ = wMh · δ for the nominal hand-target poses `wMh`."""
+        self._joints = tuple(joints)
+        self._q_min = {n: limits[n][0] for n in self._joints}
+        self._q_max = {n: limits[n][1] for n in self._joints}
+        self._v_max = {n: limits[n][2] for n in self._joints}
+        self._model = believed_model(bias)
+        self._intrinsics = {cam: believed_intrinsics(INTRINSICS[side], bias) for cam, side in CAMERA_SIDE.items()}
+        self._wMh = {s: believed_wMh(wMh[s], bias, s).homogeneous for s in SIDES}
+
+    # ---- Robot: description and beliefs, from the tables
+    @property
+    def joints(self) -> tuple[str, ...]:
+        return self._joints
+
+    @property
+    def cameras(self) -> tuple[str, ...]:
+        return tuple(CAMERA_SIDE)
+
+    def velocity_limits(self, names: Sequence[str]) -> np.ndarray:
+        return np.array([self._v_max[n] for n in self._names(names)])
+
+    def position_limits(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        names = self._names(names)
+        return np.array([self._q_min[n] for n in names]), np.array([self._q_max[n] for n in names])
+
+    def intrinsics(self, camera: str) -> CameraIntrinsics:
+        return self._intrinsics[self._camera(camera)]
+
+    def model(self) -> RomeoModel:
+        return self._model
+
+    def hand_target_pose(self, side: Side) -> np.ndarray:
+        return self._wMh[self._side(side)].copy()
+
+    # ---- validation (stops first)
+    def _fail(self, exc: RobotError) -> RobotError:
+        """Stop the robot and give `exc` back, to raise."""
+        self.stop()
+        return exc
+
+    def _check_open(self) -> None:
+        """Raise RobotError if the backend refuses calls (shut down); by default it never does."""
+
+    def _names(self, names: Sequence[str]) -> tuple[str, ...]:
+        self._check_open()
+        try:
+            return check_names(names, self._joints, "joint")
+        except RobotError as exc:
+            raise self._fail(exc) from None
+
+    def _camera(self, camera: str) -> str:
+        self._check_open()
+        if camera not in CAMERA_SIDE:
+            raise self._fail(RobotError(f"unknown camera {camera!r}; accepted: {list(CAMERA_SIDE)}"))
+        return camera
+
+    def _side(self, side: str) -> Side:
+        try:
+            return check_side(side)
+        except RobotError as exc:
+            raise self._fail(exc) from None
+
+    def _saturated(self, names: Sequence[str], q_dot) -> tuple[tuple[str, ...], np.ndarray]:
+        """The checked names and q̇ of a `set_joint_velocities` command, q̇ clipped to |q̇ᵢ| ≤ v_maxᵢ."""
+        names = self._names(names)
+        try:
+            v = check_vector(q_dot, len(names), "joint velocities")
+        except RobotError as exc:
+            raise self._fail(exc) from None
+        v_max = np.array([self._v_max[n] for n in names])
+        return names, np.clip(v, -v_max, v_max)

@@ -54,6 +54,8 @@ LEFT_EYE_INTRINSICS = CameraIntrinsics(px=342.643, py=342.729, u0=167.266, v0=12
 """Calibrated left-eye intrinsics at 320×240 (from the paper's set-up)."""
 INTRINSICS: dict[Side, CameraIntrinsics] = {"left": LEFT_EYE_INTRINSICS, "right": LEFT_EYE_INTRINSICS}
 """Intrinsics by eye; the right eye uses the left's calibration (no better one is known)."""
+CAMERA_SIDE: dict[str, Side] = {"left_eye": "left", "right_eye": "right"}
+"""Camera name (as `Robot.cameras` gives it) → the eye it is in."""
 
 CAMERA_RATE_HZ = 15.0
 """The real robot's camera rate in the paper's demo (frames per second)."""

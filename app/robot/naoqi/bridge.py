@@ -41,19 +41,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.errors import RobotError, UsageError
-from app.robot.base import Frame, JointState, Robot, RobotHandle, Side, check_names, check_side, check_vector
-from app.robot.bias import CalibrationBias, believed_intrinsics, believed_model, believed_wMh
-from app.robot.model import RomeoModel
+from app.robot.base import Frame, JointState, RobotHandle, RomeoBackend, Side
+from app.robot.bias import CalibrationBias
 from app.robot.naoqi import names as nq
 from app.robot.naoqi.alimage import K_BGR, K_QVGA, unpack_alimage
 from app.robot.naoqi.clock import RobotClock
 from app.robot.naoqi.link import NaoqiLink
 from app.robot.naoqi.qi_support import parse_url
 from app.robot.naoqi.streaming import DEFAULT_HORIZON_S, HOLD_FRACTION, check_targets, horizon_targets
-from app.robot.romeo import ACTIVE_JOINTS, CAMERA_RATE_HZ, INTRINSICS, SIDES
-from servo.camera import CameraIntrinsics
+from app.robot.romeo import ACTIVE_JOINTS, CAMERA_RATE_HZ
 
-_CAMERA_SIDE: dict[str, Side] = {"left_eye": "left", "right_eye": "right"}
 _POLL_S = 0.002  # between two fetches of an image that is not new yet (local s)
 VELOCITY_BASELINE_S = 0.25
 """Measured velocities are differences of positions this far apart (robot s): NAOqi's angles are
@@ -91,7 +88,7 @@ class NaoqiConfig:
                 raise UsageError(f"{name} must be in [0.1, 60] s, got {value!r}")
 
 
-class NaoqiRobot(Robot):
+class NaoqiRobot(RomeoBackend):
     """Romeo over NAOqi (see the module docstring); connects on construction."""
 
     def __init__(self, config: NaoqiConfig) -> None:
@@ -101,19 +98,14 @@ class NaoqiRobot(Robot):
         try:
             self._motion = self._link.service("ALMotion")
             self._video = self._link.service("ALVideoDevice")
-            self._joints = tuple(ACTIVE_JOINTS)
-            limits = {n: self._link.call(self._motion, "getLimits", n)[0] for n in self._joints}
-            self._q_min = {n: float(v[0]) for n, v in limits.items()}
-            self._q_max = {n: float(v[1]) for n, v in limits.items()}
-            self._v_max = {n: float(v[2]) for n, v in limits.items()}
-            bad = [n for n in self._joints if not (self._q_min[n] < self._q_max[n] and self._v_max[n] > 0)]
+            limits = {n: self._link.call(self._motion, "getLimits", n)[0] for n in ACTIVE_JOINTS}
+            limits = {n: (float(v[0]), float(v[1]), float(v[2])) for n, v in limits.items()}
+            bad = [n for n, (q_min, q_max, v_max) in limits.items() if not (q_min < q_max and v_max > 0)]
             if bad:
                 raise RobotError(f"NAOqi at {config.url} gives unusable limits for {bad}")
-            self._model = believed_model(config.bias)
-            self._intrinsics = {cam: believed_intrinsics(INTRINSICS[side], config.bias) for cam, side in _CAMERA_SIDE.items()}
             from app.robot.sim.scene import HAND_TARGET_wMh  # the nominal hand targets: one place
 
-            self._wMh = {s: believed_wMh(HAND_TARGET_wMh[s], config.bias, s).homogeneous for s in SIDES}
+            self._describe(ACTIVE_JOINTS, limits, config.bias, HAND_TARGET_wMh)
             self._clock = RobotClock()
             self.clock_origin: float | None = None
             """The robot's time (s) at the bridge's first image: stamps and `time()` count from it."""
@@ -136,55 +128,14 @@ class NaoqiRobot(Robot):
             self._link.close()
             raise
 
-    # ------------------------------------------------------------------ Robot: description
-    @property
-    def joints(self) -> tuple[str, ...]:
-        return self._joints
-
-    @property
-    def cameras(self) -> tuple[str, ...]:
-        return tuple(_CAMERA_SIDE)
-
-    def velocity_limits(self, names: Sequence[str]) -> np.ndarray:
-        return np.array([self._v_max[n] for n in self._names(names)])
-
-    def position_limits(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-        names = self._names(names)
-        return np.array([self._q_min[n] for n in names]), np.array([self._q_max[n] for n in names])
-
-    def intrinsics(self, camera: str) -> CameraIntrinsics:
-        return self._intrinsics[self._camera(camera)]
-
-    def model(self) -> RomeoModel:
-        return self._model
-
-    def hand_target_pose(self, side: Side) -> np.ndarray:
-        return self._wMh[self._side(side)].copy()
-
-    # ------------------------------------------------------------------ validation (stops first)
+    # ------------------------------------------------------------------ Robot: description (`RomeoBackend`)
     def _fail(self, exc: RobotError) -> RobotError:
+        """Hold the robot if the link still answers, and give `exc` back, to raise."""
         try:
             self.stop()
         except RobotError:
             pass
         return exc
-
-    def _names(self, names: Sequence[str]) -> tuple[str, ...]:
-        try:
-            return check_names(names, self._joints, "joint")
-        except RobotError as exc:
-            raise self._fail(exc) from None
-
-    def _camera(self, camera: str) -> str:
-        if camera not in _CAMERA_SIDE:
-            raise self._fail(RobotError(f"unknown camera {camera!r}; accepted: {list(_CAMERA_SIDE)}"))
-        return camera
-
-    def _side(self, side: str) -> Side:
-        try:
-            return check_side(side)
-        except RobotError as exc:
-            raise self._fail(exc) from None
 
     # ------------------------------------------------------------------ cameras
     def _camera_index(self, camera: str) -> int:
@@ -282,13 +233,7 @@ class NaoqiRobot(Robot):
 
     # ------------------------------------------------------------------ Robot: acting
     def set_joint_velocities(self, names: Sequence[str], q_dot) -> np.ndarray:
-        names = self._names(names)
-        try:
-            v = check_vector(q_dot, len(names), "joint velocities")
-        except RobotError as exc:
-            raise self._fail(exc) from None
-        v_max = np.array([self._v_max[n] for n in names])
-        v = np.clip(v, -v_max, v_max)
+        names, v = self._saturated(names, q_dot)
         for n, value in zip(names, v):
             self._command[n] = float(value)
         self._stream(names)

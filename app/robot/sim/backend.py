@@ -30,19 +30,16 @@ import pinocchio as pin
 import pybullet as p
 
 from app.errors import RobotError
-from app.robot.base import Frame, JointState, Robot, RobotHandle, Side, check_names, check_side, check_vector
-from app.robot.bias import CalibrationBias, believed_intrinsics, believed_model, believed_wMh
-from app.robot.model import RomeoModel
-from app.robot.romeo import INTRINSICS, SIDES
+from app.robot.base import Frame, JointState, RobotHandle, RomeoBackend, Side
+from app.robot.bias import CalibrationBias
+from app.robot.romeo import SIDES
 from app.robot.sim import scene
 from app.robot.sim.clock import SimClock
 from app.robot.sim.grasp import link_pose
 from app.robot.sim.holding import TRAY_HOLD_tMo, holding_posture, ready_posture
 from app.robot.sim.render import SceneRenderer
 from app.robot.sim.render_process import RenderProcess
-from app.robot.sim.world import CAMERA_SIDE as _CAMERA_SIDE
 from app.robot.sim.world import SimWorld
-from servo.camera import CameraIntrinsics
 
 HAND_CLOSING_SPEED = 2.0
 """How fast a hand opens or closes (closure units per second: 0.5 s from open to closed)."""
@@ -126,7 +123,7 @@ class SimConfig:
         return int(round(self.physics_hz / self.camera_hz))
 
 
-class SimRobot(Robot):
+class SimRobot(RomeoBackend):
     """Romeo in PyBullet (see the module docstring). Use it through `start()`."""
 
     def __init__(self, config: SimConfig | None = None) -> None:
@@ -147,14 +144,7 @@ class SimRobot(Robot):
         image_seed, encoder_seed = np.random.SeedSequence(config.seed).spawn(2)
         self._image_rng = np.random.default_rng(image_seed)
         self._encoder_rng = np.random.default_rng(encoder_seed)
-        self._model = believed_model(config.bias)
-        self._intrinsics = {cam: believed_intrinsics(INTRINSICS[side], config.bias) for cam, side in _CAMERA_SIDE.items()}
-        self._wMh = {s: believed_wMh(scene.HAND_TARGET_wMh[s], config.bias, s).homogeneous for s in SIDES}
-        self._joints = world.joints
-        lim = world.model.limits()
-        self._v_max = {n: lim[n][2] for n in self._joints}
-        self._q_min = {n: lim[n][0] for n in self._joints}
-        self._q_max = {n: lim[n][1] for n in self._joints}
+        self._describe(world.joints, world.model.limits(), config.bias, scene.HAND_TARGET_wMh)
         self._index = [world.physics.joint_index[n] for n in self._joints]
         c, robot = world.physics.client, world.physics.robot
         self._forces = [config.effort_scale * p.getJointInfo(robot, j, physicsClientId=c)[10] for j in self._index]
@@ -190,59 +180,10 @@ class SimRobot(Robot):
             if self.world.grasps.close(side) != "tray":  # pragma: no cover - posture invariant
                 raise RobotError(f"holding posture: the {side} hand is not at its handle")
 
-    # ------------------------------------------------------------------ Robot: description
-    @property
-    def joints(self) -> tuple[str, ...]:
-        return self._joints
-
-    @property
-    def cameras(self) -> tuple[str, ...]:
-        return tuple(_CAMERA_SIDE)
-
-    def velocity_limits(self, names: Sequence[str]) -> np.ndarray:
-        names = self._names(names)
-        return np.array([self._v_max[n] for n in names])
-
-    def position_limits(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-        names = self._names(names)
-        return np.array([self._q_min[n] for n in names]), np.array([self._q_max[n] for n in names])
-
-    def intrinsics(self, camera: str) -> CameraIntrinsics:
-        return self._intrinsics[self._camera(camera)]
-
-    def model(self) -> RomeoModel:
-        return self._model
-
-    def hand_target_pose(self, side: Side) -> np.ndarray:
-        return self._wMh[self._side(side)].copy()
-
-    # ------------------------------------------------------------------ validation (stops first)
-    def _fail(self, exc: RobotError) -> RobotError:
-        self.stop()
-        return exc
-
+    # ------------------------------------------------------------------ Robot: description (`RomeoBackend`)
     def _check_open(self) -> None:
         if self._closed:
             raise RobotError("the simulated robot is shut down; build a new SimRobot")
-
-    def _names(self, names: Sequence[str]) -> tuple[str, ...]:
-        self._check_open()
-        try:
-            return check_names(names, self._joints, "joint")
-        except RobotError as exc:
-            raise self._fail(exc) from None
-
-    def _camera(self, camera: str) -> str:
-        self._check_open()
-        if camera not in _CAMERA_SIDE:
-            raise self._fail(RobotError(f"unknown camera {camera!r}; accepted: {list(_CAMERA_SIDE)}"))
-        return camera
-
-    def _side(self, side: str) -> Side:
-        try:
-            return check_side(side)
-        except RobotError as exc:
-            raise self._fail(exc) from None
 
     # ------------------------------------------------------------------ Robot: sensing
     def joint_state(self, names: Sequence[str]) -> JointState:
@@ -332,13 +273,7 @@ class SimRobot(Robot):
 
     # ------------------------------------------------------------------ Robot: acting
     def set_joint_velocities(self, names: Sequence[str], q_dot) -> np.ndarray:
-        names = self._names(names)
-        try:
-            v = check_vector(q_dot, len(names), "joint velocities")
-        except RobotError as exc:
-            raise self._fail(exc) from None
-        v_max = np.array([self._v_max[n] for n in names])
-        v = np.clip(v, -v_max, v_max)
+        names, v = self._saturated(names, q_dot)
         for n, value in zip(names, v):
             self.world.command[n] = float(value)
         self._apply_command()

@@ -25,13 +25,12 @@ import pybullet as p
 from app.errors import RobotError
 from app.robot.model import RomeoModel
 from app.robot.romeo import ACTIVE_JOINTS, INTRINSICS, SIDES, Side
+from app.robot.romeo import CAMERA_SIDE as CAMERA_SIDE  # one place: app.robot.romeo
 from app.robot.sim import scene
 from app.robot.sim.grasp import Grasps, link_pose
 from app.robot.sim.person import Person
 from servo.camera import CameraIntrinsics
 
-CAMERA_SIDE: dict[str, Side] = {"left_eye": "left", "right_eye": "right"}
-"""Camera name → the eye it is in."""
 OBJECTS = ("tray", "box", "can")
 """The free objects of the scene."""
 MOVABLE = ("box", "can")
