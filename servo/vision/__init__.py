@@ -19,7 +19,8 @@ uint8 of the intrinsics' size; anything else raises `ServoError`.
 Modules: `targets` (geometry and textures), `textures` (the shipped PNGs), `detection`
 (Detection, Tracker, image checks), `pose` (PnP + LM), `edges` (sub-pixel quad corners),
 `refine` (ECC alignment of a plate), `blobs` (4-blob target), `fiducial` (ArUco), `planar` (tray
-picture), `model_based` (box, can), `colour`, `face`, `render` (synthetic views with truth).
+picture), `table` (the table mat), `model_based` (box, can), `template` (the tracking step they
+share), `colour`, `face`, `render` (synthetic views with truth).
 
 References
 ----------

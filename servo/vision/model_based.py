@@ -37,6 +37,7 @@ from servo.vision.detection import Detection, check_image, check_intrinsics
 from servo.vision.matching import RNG_SEED, ratio_matches
 from servo.vision.pose import project, solve_pnp_ransac
 from servo.vision.targets import BOX_FACES, BoxModel, CanModel
+from servo.vision.template import follow_corners
 
 _SIMULATED_TILTS = ((1.0, 1.0), (0.6, 1.0), (0.4, 1.0), (1.0, 0.6))
 _LK = dict(winSize=(11, 11), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
@@ -327,15 +328,11 @@ class ModelTracker:
         if out is None:
             return None
         tpl, mask, Xfull = out
-        p0 = cv2.goodFeaturesToTrack(tpl, maxCorners=self.n_track, qualityLevel=0.01, minDistance=4, mask=mask,
-                                     blockSize=3)
-        if p0 is None or len(p0) < self.min_inliers:
+        followed = follow_corners(tpl, gray, mask, n_track=self.n_track, min_points=self.min_inliers, min_distance=4,
+                                  block_size=3, lk=_LK)
+        if followed is None:
             return None
-        p1, st, _ = cv2.calcOpticalFlowPyrLK(tpl, gray, p0, None, **_LK)
-        pb, st2, _ = cv2.calcOpticalFlowPyrLK(gray, tpl, p1, None, **_LK)
-        ok = (st.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((pb - p0).reshape(-1, 2), axis=1) < 1.0)
-        if ok.sum() < self.min_inliers:
-            return None
+        p0, p1, ok = followed
         ij = np.rint(p0.reshape(-1, 2)[ok]).astype(int)
         X = Xfull[ij[:, 1], ij[:, 0]]
         uv = p1.reshape(-1, 2)[ok].astype(np.float64) + (ij - p0.reshape(-1, 2)[ok])  # shift to the pixel centre

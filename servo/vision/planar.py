@@ -12,9 +12,9 @@ warped into the image with the previous homography (from a reference pyramid lev
 the imaged scale, with its brightness matched to the image's); corners of that warped
 template, whose picture coordinates are exact, are followed to the current image by pyramidal
 Lucas–Kanade with a forward–backward check; a RANSAC homography between picture coordinates
-and pixels keeps the inliers. Because every frame is registered to the reference, there is no
-drift; because the points are chosen where the picture is in view, tracking goes on with only
-part of it visible (a third is enough: ≈ 50 points).
+and pixels keeps the inliers (`servo.vision.template.plane_pose`). Because every frame is
+registered to the reference, there is no drift; because the points are chosen where the picture
+is in view, tracking goes on with only part of it visible (a third is enough: ≈ 50 points).
 
 Pose: cMo from the inlier correspondences (picture-plane points in metres, frame o of
 `PlanarPicture`) by PnP (IPPE, or LM from the previous pose), refined by LM.
@@ -34,13 +34,12 @@ from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 from servo.vision.detection import Detection, check_image, check_intrinsics
 from servo.vision.matching import RNG_SEED, ratio_matches
-from servo.vision.pose import reprojection_rms, solve_pnp
 from servo.vision.targets import PlanarPicture
+from servo.vision.template import apply_homography, match_brightness, plane_pose
 
 #: (x, y) compressions of the simulated reference views: frontal, tilted about x (rows shrink,
 #: the usual view from Romeo's eye), tilted about y.
 _SIMULATED_TILTS = ((1.0, 1.0), (1.0, 0.6), (1.0, 0.4), (0.6, 1.0))
-_LK = dict(winSize=(15, 15), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
 
 
 Features = Literal["sift", "orb"]
@@ -92,7 +91,7 @@ def _reference_keypoints(gray: np.ndarray, picture: PlanarPicture, features: Fea
                 continue
             # cv2.resize maps pixel centres: x_view = (x + ½)·s − ½
             uv = (np.array([k.pt for k in kps]) + 0.5) / [sx, sy] - 0.5
-            pts.append(PlanarTracker._apply(P, uv))
+            pts.append(apply_homography(P, uv))
             descs.append(d)
     if not descs:
         raise ServoError("the picture texture has no keypoints: it cannot be detected")
@@ -154,11 +153,6 @@ class PlanarTracker:
         self._kernel3 = np.ones((3, 3), np.uint8)
         self._H: np.ndarray | None = None  # image px ← plane metres
         self._cMo: pin.SE3 | None = None
-
-    @staticmethod
-    def _apply(H: np.ndarray, uv: np.ndarray) -> np.ndarray:
-        p = np.c_[uv, np.ones(len(uv))] @ H.T
-        return p[:, :2] / p[:, 2:3]
 
     def reset(self) -> None:
         """Forget the track."""
@@ -249,49 +243,23 @@ class PlanarTracker:
         mask = cv2.erode(inside, self._kernel)
         if cv2.countNonZero(mask) < 200:
             return None
-        # match brightness and contrast of the template to the image inside the mask
-        a_mu, a_sd = (float(v[0, 0]) for v in cv2.meanStdDev(warped, mask=mask))
-        b_mu, b_sd = (float(v[0, 0]) for v in cv2.meanStdDev(gray, mask=mask))
-        alpha = b_sd / (a_sd + 1e-6)
-        warped = cv2.convertScaleAbs(warped, alpha=alpha, beta=b_mu - a_mu * alpha)
+        warped = match_brightness(warped, gray, mask)
         # outside the picture (and on its 1-px rim, blended with the border): the image itself
         warped = cv2.copyTo(gray, cv2.bitwise_not(cv2.erode(inside, self._kernel3)), warped)
-        p0 = cv2.goodFeaturesToTrack(warped, maxCorners=self.n_track, qualityLevel=0.01, minDistance=6,
-                                     mask=mask, blockSize=5)
-        if p0 is None or len(p0) < self.min_inliers:
+        pose = plane_pose(warped, gray, mask, H, intrinsics, n_track=self.n_track, min_inliers=self.min_inliers,
+                          min_quality=self.min_quality, guess=self._cMo,
+                          accept=lambda Hn: self._plausible(Hn, gray.shape))
+        if pose is None:
             return None
-        p1, st, _ = cv2.calcOpticalFlowPyrLK(warped, gray, p0, None, **_LK)
-        pb, st2, _ = cv2.calcOpticalFlowPyrLK(gray, warped, p1, None, **_LK)
-        ok = (st.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((pb - p0).reshape(-1, 2), axis=1) < 1.0)
-        n_try = len(p0)
-        if ok.sum() < self.min_inliers:
-            return None
-        xy = self._apply(np.linalg.inv(H), p0.reshape(-1, 2)[ok])  # exact plane coordinates
-        uv = p1.reshape(-1, 2)[ok].astype(np.float64)
-        Hn, inl = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 2.0, maxIters=500, confidence=0.995)
-        if Hn is None or inl is None:
-            return None
-        inl = inl.ravel().astype(bool)
-        n_inl = int(inl.sum())
-        quality = (n_inl / n_try) * min(1.0, n_inl / (2.0 * self.min_inliers))
-        if n_inl < self.min_inliers or quality < self.min_quality or not self._plausible(Hn, gray.shape):
-            return None
-        X = np.c_[xy[inl], np.zeros(n_inl)]
-        sol = solve_pnp(X, uv[inl], intrinsics, method="ippe", guess=self._cMo)
-        if sol is None:
-            return None
-        cMo, rms = sol
-        if cMo.rotation[2, 2] <= 0.05:  # the picture must face the camera
-            return None
-        self._H, self._cMo = Hn, cMo
-        corners = self._apply(Hn, self.picture.corners_o[:, :2])
-        return Detection(found=True, status=status, stamp=stamp, cMo=cMo, points=corners,  # type: ignore[arg-type]
-                         quality=float(quality), rms_px=reprojection_rms(cMo, X, uv[inl], intrinsics))
+        self._H, self._cMo = pose.H, pose.cMo
+        corners = apply_homography(pose.H, self.picture.corners_o[:, :2])
+        return Detection(found=True, status=status, stamp=stamp, cMo=pose.cMo, points=corners,  # type: ignore[arg-type]
+                         quality=pose.quality, rms_px=pose.rms_px)
 
     def _local_scale(self, H: np.ndarray) -> float:
         """Image pixels per texture pixel (full resolution) near the picture's centre."""
         c = np.array([[0.0, 0.0], [self._T[0, 0], 0.0], [0.0, self._T[1, 1]]])
-        q = self._apply(H, c)
+        q = apply_homography(H, c)
         return float(np.sqrt(abs(_cross2(q[1] - q[0], q[2] - q[0]))))
 
 

@@ -39,8 +39,8 @@ from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
 from servo.vision.detection import Detection, check_image, check_intrinsics
 from servo.vision.planar import PlanarTracker
-from servo.vision.pose import reprojection_rms, solve_pnp
 from servo.vision.targets import PlanarPicture
+from servo.vision.template import apply_homography, match_brightness, plane_pose
 
 #: Grey level painted over the masked region (the held object) before the table is searched.
 MASK_GREY = 128
@@ -145,9 +145,6 @@ def tilt_between_deg(cMa: pin.SE3, cMb: pin.SE3) -> float:
     return float(np.degrees(np.arccos(c)))
 
 
-_LK = dict(winSize=(15, 15), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
-
-
 class TableTracker:
     """Detects and tracks the table's printed mat; `update` returns cMtable (`Detection.cMo`).
 
@@ -250,55 +247,23 @@ class TableTracker:
         mask = cv2.erode(cv2.bitwise_and(cv2.compare(warped, 0, cv2.CMP_GT), cv2.bitwise_not(hidden)), self._kernel)
         if cv2.countNonZero(mask) < 300:
             return None
-        a_mu, a_sd = (float(v[0, 0]) for v in cv2.meanStdDev(warped, mask=mask))
-        b_mu, b_sd = (float(v[0, 0]) for v in cv2.meanStdDev(gray, mask=mask))
-        alpha = b_sd / (a_sd + 1e-6)
-        warped = cv2.convertScaleAbs(warped, alpha=alpha, beta=b_mu - a_mu * alpha)
+        warped = match_brightness(warped, gray, mask)
         warped = cv2.copyTo(gray, cv2.bitwise_not(mask), warped)
-        p0 = cv2.goodFeaturesToTrack(warped, maxCorners=self.n_track, qualityLevel=0.01, minDistance=6, mask=mask,
-                                     blockSize=5)
-        if p0 is None or len(p0) < self.min_inliers:
+        pose = plane_pose(warped, gray, mask, H, intrinsics, n_track=self.n_track, min_inliers=self.min_inliers,
+                          min_quality=self.min_quality, guess=self._cMo, least_squares=True)
+        if pose is None:
             return None
-        p1, st, _ = cv2.calcOpticalFlowPyrLK(warped, gray, p0, None, **_LK)
-        pb, st2, _ = cv2.calcOpticalFlowPyrLK(gray, warped, p1, None, **_LK)
-        ok = (st.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((pb - p0).reshape(-1, 2), axis=1) < 1.0)
-        n_try = len(p0)
-        if ok.sum() < self.min_inliers:
-            return None
-        xy = _apply(np.linalg.inv(H), p0.reshape(-1, 2)[ok])
-        uv = p1.reshape(-1, 2)[ok].astype(np.float64)
-        Hn, inl = cv2.findHomography(xy, uv, cv2.USAC_MAGSAC, 2.0, maxIters=500, confidence=0.995)
-        if Hn is None or inl is None:
-            return None
-        inl = inl.ravel().astype(bool)
-        n_inl = int(inl.sum())
-        quality = (n_inl / n_try) * min(1.0, n_inl / (2.0 * self.min_inliers))
-        if n_inl < self.min_inliers or quality < self.min_quality:
-            return None
-        Hls, _ = cv2.findHomography(xy[inl], uv[inl], 0)  # least squares on the inliers
-        if Hls is not None:
-            Hn = Hls
-        X = np.c_[xy[inl], np.zeros(n_inl)]
-        sol = solve_pnp(X, uv[inl], intrinsics, method="ippe", guess=self._cMo)
-        if sol is None or sol[0].rotation[2, 2] <= 0.05:
-            return None
-        cMo = sol[0]
-        self._H, self._cMo = Hn / Hn[2, 2], cMo
-        return Detection(found=True, status=status, stamp=stamp, cMo=cMo, points=uv[inl],  # type: ignore[arg-type]
-                         quality=float(quality), rms_px=reprojection_rms(cMo, X, uv[inl], intrinsics))
+        self._H, self._cMo = pose.H / pose.H[2, 2], pose.cMo
+        return Detection(found=True, status=status, stamp=stamp, cMo=pose.cMo, points=pose.uv,  # type: ignore[arg-type]
+                         quality=pose.quality, rms_px=pose.rms_px)
 
     def _local_scale(self, H: np.ndarray, uv: np.ndarray) -> float:
         """Image pixels per full-resolution texel near the image point uv."""
-        xy = _apply(np.linalg.inv(H), uv[None])[0]
+        xy = apply_homography(np.linalg.inv(H), uv[None])[0]
         d = self._m_per_px
-        q = _apply(H, np.array([xy, xy + [d, 0.0], xy + [0.0, d]]))
+        q = apply_homography(H, np.array([xy, xy + [d, 0.0], xy + [0.0, d]]))
         a, b = q[1] - q[0], q[2] - q[0]
         return float(np.sqrt(abs(a[0] * b[1] - a[1] * b[0])))
-
-
-def _apply(H: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    p = np.c_[uv, np.ones(len(uv))] @ H.T
-    return p[:, :2] / p[:, 2:3]
 
 
 __all__ = ["TABLE_MAT_SEED", "TableTracker", "level_in_camera", "plane_normal_c", "smallest_rotation",
