@@ -201,6 +201,20 @@ class Law(NamedTuple):
     """The gain λ(‖J⁺e‖∞) used (1/s)."""
 
 
+def check_task(
+    J: npt.ArrayLike, e: npt.ArrayLike, de_dt: npt.ArrayLike | None = None
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64] | None]:
+    """(J, e, ∂e/∂t) of a task checked: J (k, n) not empty, e (k,), ∂e/∂t (k,) or None, all finite
+    floats; else `ServoError` naming the first bad one (J first: e's size is J's rows)."""
+    J = check_array(J, (None, None), "J")
+    if J.size == 0:
+        raise ServoError(f"J must not be empty, got shape {J.shape}")
+    e = check_array(e, (J.shape[0],), "e")
+    if de_dt is not None:
+        de_dt = check_array(de_dt, (J.shape[0],), "de_dt")
+    return J, e, de_dt
+
+
 def primary_law(
     J: npt.ArrayLike,
     e: npt.ArrayLike,
@@ -213,12 +227,7 @@ def primary_law(
     """`Law`(q̇, J, J⁺, e, λ) of the law q̇ = -λ(‖J⁺e‖∞)·J⁺e - J⁺·∂e/∂t [+ λ·J⁺e(0)·exp(-μ(t - t0))],
     [Chaumette06] eq. (3); arguments as in `control_law`, checked once here.
     """
-    J = check_array(J, (None, None), "J")
-    e = check_array(e, (J.shape[0],), "e")
-    if J.size == 0:
-        raise ServoError(f"J must not be empty, got shape {J.shape}")
-    if de_dt is not None:
-        de_dt = check_array(de_dt, (J.shape[0],), "de_dt")
+    J, e, de_dt = check_task(J, e, de_dt)
     if continuity is not None and t is None:
         raise ServoError("the continuity term needs the time t (s)")
     J_pinv = _pinv(J)

@@ -19,7 +19,7 @@ import numpy.typing as npt
 from servo.errors import ServoError
 from servo.gain import Gain
 from servo.geometry import check_array
-from servo.law import ContinuityTerm, _control_law, _pinv
+from servo.law import ContinuityTerm, _control_law, _pinv, check_task
 from servo.redundancy import (
     JointLimits,
     _active_joints,
@@ -74,12 +74,7 @@ def task_velocity(
     feed-forward ∂e/∂t; continuity with t (s): smooth start; e0 < e1: LPO band (units of e).
     """
     e, J = task
-    J = check_array(J, (None, None), "J")
-    if J.size == 0:
-        raise ServoError(f"J must not be empty, got shape {J.shape}")
-    e = check_array(e, (J.shape[0],), "e")
-    if de_dt is not None:
-        de_dt = check_array(de_dt, (J.shape[0],), "de_dt")
+    J, e, de_dt = check_task(J, e, de_dt)
     if q_dot_extra is not None:
         q_dot_extra = check_array(q_dot_extra, (J.shape[1],), "q_dot_extra")
     q = check_options(J.shape[1], q, limits, continuity, t, e0, e1)
