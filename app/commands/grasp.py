@@ -16,7 +16,7 @@ import json
 import math
 
 from app.errors import UsageError
-from app.robot.bias import BIAS_PRESETS, PRESET_HELP
+from app.robot.bias import BIAS_PRESETS, MAX_BIAS_SCALE, PRESET_HELP, bias_scale_error
 from app.robot.connect import ROBOT_HELP
 
 
@@ -27,7 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bias", choices=BIAS_PRESETS, default="none",
                    help="calibration errors of the controller's model (default none): "
                    + "; ".join(f"{n}: {PRESET_HELP.get(n, '')}" for n in BIAS_PRESETS))
-    p.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help="scale of the bias (0 … 3)")
+    p.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help=f"scale of the bias (0 … {MAX_BIAS_SCALE:g})")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the controller's randomness")
     p.add_argument("--sim-seed", type=int, default=0, metavar="N", help="seed of the simulation's noise")
     p.add_argument("--object-xy", type=float, nargs=2, metavar=("X", "Y"),
@@ -48,8 +48,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _check(args: argparse.Namespace) -> None:
     if not (math.isfinite(args.max_time) and 1 <= args.max_time <= 3600):
         raise UsageError(f"--max-time must be in [1, 3600] s, got {args.max_time!r}")
-    if not (math.isfinite(args.bias_scale) and 0 <= args.bias_scale <= 3):
-        raise UsageError(f"--bias-scale must be in [0, 3], got {args.bias_scale!r}")
+    if (why := bias_scale_error(args.bias_scale)) is not None:
+        raise UsageError(f"--bias-scale {why}")
     if not (0 <= args.seed < 2**31 and 0 <= args.sim_seed < 2**31):
         raise UsageError("--seed and --sim-seed must be in [0, 2^31)")
     for name in ("object_xy", "person_xy"):

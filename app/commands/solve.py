@@ -19,7 +19,7 @@ import json
 from pathlib import Path
 
 from app.errors import UsageError
-from app.robot.bias import BIAS_PRESETS, presets_help
+from app.robot.bias import BIAS_PRESETS, MAX_BIAS_SCALE, bias_scale_error, presets_help
 from app.robot.connect import ROBOT_HELP
 
 
@@ -37,7 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     robot = p.add_argument_group("the robot run (without --game-only)")
     robot.add_argument("--robot", default="sim", metavar="ROBOT", help=ROBOT_HELP)
     robot.add_argument("--bias", choices=BIAS_PRESETS, default="paper", help=presets_help("paper"))
-    robot.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help="scale of the bias preset (0 … 3)")
+    robot.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help=f"scale of the bias preset (0 … {MAX_BIAS_SCALE:g})")
     robot.add_argument("--record", metavar="DIR", help="write the plots (PNG) and the AR camera view (GIF) here")
     robot.add_argument("--scheme", choices=("master_slave", "independent"), default="master_slave",
                        help="dual-arm scheme: eq. (16) master/slave (default), or an independent slave (comparison)")
@@ -127,8 +127,8 @@ def run_robot(args: argparse.Namespace, level) -> int:
 
     if not (math.isfinite(args.max_time) and 1.0 <= args.max_time <= 3600.0):
         raise UsageError(f"--max-time must be in [1, 3600] s, got {args.max_time!r}")
-    if not (math.isfinite(args.bias_scale) and 0.0 <= args.bias_scale <= 3.0):
-        raise UsageError(f"--bias-scale must be in [0, 3], got {args.bias_scale!r}")
+    if (why := bias_scale_error(args.bias_scale)) is not None:
+        raise UsageError(f"--bias-scale {why}")
     game_only = [name for name, value, default in (("--video", args.video, None), ("--lag", args.lag, 0.3),
                                                    ("--time-limit", args.time_limit, None))
                  if value != default]

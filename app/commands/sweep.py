@@ -21,12 +21,12 @@ import json
 import sys
 
 from app.errors import UsageError
-from app.robot.bias import BIAS_PRESETS
+from app.robot.bias import BIAS_PRESETS, MAX_BIAS_SCALE
 
 #: (flag, axis, help) of the axes given on the command line.
 AXIS_FLAGS = (
     ("--task", "task", "maze (Romeo, vision in the loop), maze-ideal (ideal tray, no robot), box, can (when installed)"),
-    ("--bias-scale", "bias_scale", "scale of the paper's calibration bias, in [0, 3], e.g. 0:3:0.5"),
+    ("--bias-scale", "bias_scale", f"scale of the calibration bias, in [0, {MAX_BIAS_SCALE:g}], e.g. 0:3:0.5"),
     ("--scheme", "scheme", "dual-arm scheme: master_slave, independent"),
     ("--target", "target", "hand targets: blobs, aruco"),
     ("--maze", "level", "levels: shipped names or .toml files, comma-separated (default 01_first_steps)"),

@@ -30,7 +30,7 @@ import pinocchio as pin
 from app.control.grasp import SIDE, GraspConfig, GraspSnapshot
 from app.control.loop import ControlLoop, LoopConfig
 from app.errors import UsageError
-from app.robot.bias import BIAS_PRESETS, preset_bias
+from app.robot.bias import BIAS_PRESETS, bias_scale_error, preset_bias
 from app.robot.connect import open_robot
 
 PUT_BACK_TOLERANCE_M = 0.02
@@ -47,7 +47,7 @@ class GraspRunConfig:
     bias: str = "none"
     """Calibration bias preset (`app.robot.bias.BIAS_PRESETS`)."""
     bias_scale: float = 1.0
-    """Multiplier of the bias (0 … 3)."""
+    """Multiplier of the bias (0 … `MAX_BIAS_SCALE`)."""
     seed: int = 0
     """Seed of the controller's randomness (none today: kept for the sweep's grid)."""
     sim_seed: int = 0
@@ -74,8 +74,8 @@ class GraspRunConfig:
             raise UsageError(f"task must be one of {', '.join(TASKS)}, got {self.task!r}")
         if self.bias not in BIAS_PRESETS:
             raise UsageError(f"bias must be one of {', '.join(BIAS_PRESETS)}, got {self.bias!r}")
-        if not (math.isfinite(self.bias_scale) and 0 <= self.bias_scale <= 3):
-            raise UsageError(f"bias_scale must be within [0, 3], got {self.bias_scale!r}")
+        if (why := bias_scale_error(self.bias_scale)) is not None:
+            raise UsageError(f"bias_scale {why}")
         if not (math.isfinite(self.max_time_s) and 0 < self.max_time_s <= 3600):
             raise UsageError(f"max_time_s must be within (0, 3600] s, got {self.max_time_s!r}")
         if self.feature not in ("cylinder", "pose"):

@@ -41,7 +41,7 @@ from app.control.run import CAMERA
 from app.control.sequences import SEQUENCES, SequenceContext, sequence_entry
 from app.control.session import MazeSession, Mode, SessionSnapshot
 from app.errors import RobotError, UsageError
-from app.robot.bias import BIAS_PRESETS, preset_bias
+from app.robot.bias import BIAS_PRESETS, bias_scale_error, preset_bias
 from app.robot.connect import open_robot
 from app.robot.romeo import ARM, SIDES
 from app.robot.sim.backend import SimConfig
@@ -339,9 +339,9 @@ class RobotSession(MazeSession):
     def set_bias(self, preset: str, scale: float = 1.0) -> None:
         if preset not in BIAS_PRESETS:
             raise UsageError(f"unknown bias preset {preset!r}; accepted: {', '.join(BIAS_PRESETS)}")
+        if (why := bias_scale_error(scale)) is not None:
+            raise UsageError(f"bias scale {why}")
         scale = float(scale)
-        if not (np.isfinite(scale) and 0.0 <= scale <= 3.0):
-            raise UsageError(f"bias scale must be in [0, 3], got {scale!r}")
         self._commands.put(("bias", (preset, scale)))
 
     def set_sequence(self, name: str) -> None:

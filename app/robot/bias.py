@@ -51,7 +51,7 @@ from app.robot.model import RomeoModel
 from app.robot.romeo import ACTIVE_JOINTS, ARM, SIDES, Side
 from servo.camera import CameraIntrinsics
 
-__all__ = ["BIAS_PRESETS", "PRESET_HELP", "CalibrationBias", "presets_help", "believed_intrinsics", "believed_model", "believed_wMh", "error_se3", "preset_bias"]
+__all__ = ["BIAS_PRESETS", "MAX_BIAS_SCALE", "PRESET_HELP", "CalibrationBias", "bias_scale_error", "presets_help", "believed_intrinsics", "believed_model", "believed_wMh", "error_se3", "preset_bias"]
 
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _MAX_TRANSLATION = 0.2  # m, per axis
@@ -281,17 +281,39 @@ def presets_help(default: str = "paper") -> str:
         f"{name} = {text}" for name, text in PRESET_HELP.items())
 
 
+MAX_BIAS_SCALE = 5.0
+"""The largest multiplier of a preset (`--bias-scale`): ×5 of Fig. 12's bias is +150 px on the
+focal lengths (44 %) and +75 px on the principal point, beyond where the README's study finds the
+dual-arm schemes fail."""
+
+
+def bias_scale_error(scale) -> str | None:
+    """Why `scale` is not a multiplier of a preset (a finite number in [0, MAX_BIAS_SCALE]), or None.
+
+    >>> bias_scale_error(2.5) is None, bias_scale_error(9)
+    (True, 'must be in [0, 5], got 9')
+    """
+    try:
+        s = float(scale)
+    except (TypeError, ValueError):
+        return f"must be a number in [0, {MAX_BIAS_SCALE:g}], got {scale!r}"
+    if not (math.isfinite(s) and 0.0 <= s <= MAX_BIAS_SCALE):
+        return f"must be in [0, {MAX_BIAS_SCALE:g}], got {scale!r}"
+    return None
+
+
 def preset_bias(preset: str, scale: float = 1.0) -> CalibrationBias:
-    """The named calibration bias (one of `BIAS_PRESETS`) times `scale` (0 … 3); `ModelError` otherwise.
+    """The named calibration bias (one of `BIAS_PRESETS`) times `scale` (0 … `MAX_BIAS_SCALE`);
+    `ModelError` otherwise.
 
     >>> preset_bias("none").is_zero, preset_bias("fig8", 0.0).is_zero, preset_bias("paper") == preset_bias("fig12")
     (True, True, True)
     """
     if preset not in _PRESETS:
         raise ModelError(f"unknown bias preset {preset!r}; accepted: {', '.join(BIAS_PRESETS)}")
+    if (why := bias_scale_error(scale)) is not None:
+        raise ModelError(f"--bias-scale {why}")
     s = float(scale)
-    if not (math.isfinite(s) and 0.0 <= s <= 3.0):
-        raise ModelError(f"--bias-scale must be in [0, 3], got {scale!r}")
     if preset == "none" or s == 0.0:
         return CalibrationBias.none()
     return _PRESETS[preset](s)

@@ -91,8 +91,10 @@ def _choice(*accepted: str) -> Callable[[str, Any], None]:
 
 
 def _check_bias_scale(axis: str, value: float) -> None:
-    if not 0.0 <= value <= 3.0:
-        raise SweepError(f"--bias-scale: {value!r} is outside [0, 3]")
+    from app.robot.bias import bias_scale_error
+
+    if (why := bias_scale_error(value)) is not None:
+        raise SweepError(f"--bias-scale: {why}")
 
 
 def _check_seed(axis: str, value: int) -> None:

@@ -99,7 +99,7 @@ def test_every_preset_has_help_saying_what_it_changes():
 
 
 @pytest.mark.parametrize(("preset", "scale", "message"), [("fig9", 1.0, "unknown bias preset 'fig9'; accepted: none, fig8"),
-                                                           ("fig8", 4.0, r"bias-scale must be in \[0, 3\]"),
+                                                           ("fig8", 5.5, r"bias-scale must be in \[0, 5\]"),
                                                            ("none", float("nan"), "bias-scale")])
 def test_bad_preset_or_scale_is_refused_naming_it(preset, scale, message):
     with pytest.raises(ModelError, match=message):

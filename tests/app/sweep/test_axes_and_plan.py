@@ -65,7 +65,7 @@ def test_samples_draw_a_seeded_subset_in_plan_order():
 
 
 @pytest.mark.parametrize(("axes", "settings", "message"), [
-    ({"task": ("maze",), "bias_scale": (3.5,)}, {}, "--bias-scale: 3.5 is outside"),
+    ({"task": ("maze",), "bias_scale": (5.5,)}, {}, r"--bias-scale: must be in \[0, 5\], got 5.5"),
     ({"task": ("maze",), "scheme": ("slave_master",)}, {}, "not one of master_slave, independent"),
     ({"task": ("maze",), "level": ("no_such_level",)}, {}, "--maze 'no_such_level'"),
     ({"task": ("maze",), "level": ("seed:x",)}, {}, "seed:N"),

@@ -108,7 +108,7 @@ def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(failing_jobs, tmp_path
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (("--bias-scale", "0:4"), "--bias-scale: 4.0 is outside [0, 3]"),
+    (("--bias-scale", "0:6"), "--bias-scale: must be in [0, 5], got 6.0"),
     (("--bias-scale", "0:3:0"), "needs a step > 0"),
     (("--scheme", "both"), "--scheme: 'both' is not one of master_slave, independent"),
     (("--task", "maze-ideal", "--target", "aruco"), "task 'maze-ideal' has no such axis"),
