@@ -54,7 +54,8 @@ class SimConfig:
     camera_hz: float = 15.0
     """Camera frames per simulated second; the control loop runs once per frame."""
     seed: int = 0
-    """Seed of the image and encoder noise generator: the same seed gives the same run."""
+    """Seed of the image and encoder noise generators (one each): the same seed gives the same run,
+    rendered in-process or in the child process (`async_render`)."""
     bias: CalibrationBias = field(default_factory=CalibrationBias.none)
     """What the controller believes wrong (intrinsics, extrinsics, kinematics); the truth is nominal."""
     image_noise_std: float = 0.0
