@@ -2,13 +2,15 @@
 
 Each subcommand lives in its own module under `app.commands` with `add_parser(subparsers)` and
 `run(args) -> int`. User mistakes (a bad level, a bad argument, a refused robot command) are
-printed on one line with exit status 2; tracebacks are for bugs only.
+printed on one line with exit status 2; tracebacks are for bugs only. So are the mistakes argparse
+finds (`Parser.error`), and `romeo-maze` without a command prints the help with status 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from app.errors import RobotError, UsageError
@@ -22,12 +24,22 @@ COMMANDS = ("solve", "grasp", "play", "naoqi-sim", "sweep", "bench")
 USER_ERRORS = (UsageError, GameError, RobotError, ServoError, TargetLost, FileNotFoundError)
 
 
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose mistakes are one line, `PROG: error: MESSAGE (see PROG --help)`, status 2.
+
+    argparse prints the whole usage block first; the command line promises one line per mistake.
+    """
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="romeo-maze",
         description="Romeo manipulates by vision alone: visual servoing and a ball-in-maze game.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for name in COMMANDS:
         try:
             module = importlib.import_module(f"app.commands.{name.replace('-', '_')}")
@@ -42,11 +54,20 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command is None:
+    if args.command is None:  # a usage mistake too: the help says what to type
         parser.print_help()
-        return 0
+        return 2
     try:
-        return int(args.run(args) or 0)
+        status = int(args.run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, inside the try, not at the interpreter's exit
+        return status
+    except BrokenPipeError:
+        # stdout was closed early (`romeo-maze solve … | head -2`): end quietly, as a program killed
+        # by SIGPIPE does, with its shell status 141 (128 + SIGPIPE), so `set -o pipefail` still
+        # tells a cut-short output from a full one. stdout now points at /dev/null so that the
+        # interpreter's last flush finds nothing to complain about.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except USER_ERRORS as exc:
         print(f"romeo-maze {args.command}: error: {exc}", file=sys.stderr)
         return 2

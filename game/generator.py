@@ -21,7 +21,7 @@ from collections import deque
 import numpy as np
 
 from game.errors import GameError
-from game.level import MAZE_AREA, LevelSpec, neighbours, parse_level
+from game.level import BALL_CELL_FRACTION, MAZE_AREA, MIN_BALL_RADIUS, LevelSpec, neighbours, parse_level
 
 
 def _bfs(grid: list[list[str]], start: tuple[int, int]) -> dict[tuple[int, int], tuple[int, int] | None]:
@@ -34,6 +34,27 @@ def _bfs(grid: list[list[str]], start: tuple[int, int]) -> dict[tuple[int, int],
                 parent[(r, c)] = cell
                 queue.append((r, c))
     return parent
+
+
+def most_rooms() -> tuple[int, int]:
+    """The most rows and cols of rooms that fit the tray with the default cell and ball.
+
+    The default cell fills the maze area, and the default ball (`BALL_CELL_FRACTION` of a small
+    cell) must stay at least `MIN_BALL_RADIUS`: 2·rows + 1 cells of ≥ MIN / FRACTION along the depth.
+    """
+    smallest_cell = MIN_BALL_RADIUS / BALL_CELL_FRACTION
+    depth, width = (int((side / smallest_cell + 1e-9 - 1) // 2) for side in (MAZE_AREA[1], MAZE_AREA[0]))
+    return depth, width
+
+
+def _check_rooms_fit(rows: int, cols: int) -> None:
+    """GameError unless rows × cols rooms fit the tray with the default cell and ball (see `most_rooms`)."""
+    max_rows, max_cols = most_rooms()
+    if rows > max_rows or cols > max_cols:
+        raise GameError(
+            f"too many rooms for the tray: rows={rows}, cols={cols} make cells too small for the ball "
+            f"(radius ≥ {MIN_BALL_RADIUS * 1000:g} mm); the largest that fits is rows={max_rows}, cols={max_cols}"
+        )
 
 
 def generate_level(
@@ -60,6 +81,8 @@ def generate_level(
     R, C = 2 * rows + 1, 2 * cols + 1
     if cell is None:
         cell = min(MAZE_AREA[0] / C, MAZE_AREA[1] / R)
+        if ball_radius is None:
+            _check_rooms_fit(rows, cols)
     rng = np.random.default_rng(seed)
     grid = [["#"] * C for _ in range(R)]
 

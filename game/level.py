@@ -37,8 +37,9 @@ from game.errors import LevelError
 MAZE_AREA = (0.24, 0.18)
 #: The tray plate the picture lies on, centred on it: along x (between the handles), y, thickness (m).
 TRAY_SIZE = (0.25, 0.20, 0.012)
-#: Ball radius when a level does not give one (metres); capped at 0.35·cell for small cells.
+#: Ball radius when a level does not give one (metres); capped at BALL_CELL_FRACTION·cell for small cells.
 DEFAULT_BALL_RADIUS = 0.005
+BALL_CELL_FRACTION = 0.35
 #: The smallest ball a level may have (metres): the physics plays it in 5 substeps per step.
 MIN_BALL_RADIUS = 0.001
 
@@ -262,7 +263,7 @@ def parse_level(text: str, *, path: str | Path | None = None) -> LevelSpec:
             line=line_of("offset"),
         )
     cell = numbers.get("cell", min(room[0] / width, room[1] / len(rows)))
-    ball_radius = numbers.get("ball_radius", min(DEFAULT_BALL_RADIUS, 0.35 * cell))
+    ball_radius = numbers.get("ball_radius", min(DEFAULT_BALL_RADIUS, BALL_CELL_FRACTION * cell))
     return LevelSpec(
         name=name,
         grid=tuple(rows),

@@ -20,6 +20,7 @@ import socket
 import sys
 import threading
 
+from app.commands import naming_flags, seed
 from app.control.session import MazeSession
 from app.errors import UsageError
 from app.robot.bias import BIAS_PRESETS, presets_help
@@ -32,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=int, default=8080, help="port to serve on (default 8080)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--maze", metavar="FILE", help="level file (.toml), or the name of a shipped level")
-    which.add_argument("--seed", type=int, metavar="N", help="play the level generated from seed N")
+    which.add_argument("--seed", type=seed, metavar="N", help="play the level generated from seed N")
     p.add_argument("--bias", choices=BIAS_PRESETS, default="paper", help=presets_help("paper"))
     p.add_argument("--robot", default="sim", metavar="ROBOT", help=ROBOT_HELP)
     p.add_argument("--no-robot", action="store_true", help="ideal tray with a 0.3 s lag, no robot simulation")
@@ -47,6 +48,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+#: The MazeApp fields the flags set (`naming_flags` names the flags in their errors).
+FLAGS = {"scene_rate_hz": "--scene-hz"}
+
+
 def choose_level(args: argparse.Namespace):
     """(LevelSpec, key) for --maze / --seed (default: the first shipped level)."""
     from app.commands.solve import resolve_level_path
@@ -54,8 +59,6 @@ def choose_level(args: argparse.Namespace):
     from game.level import load_level
 
     if args.seed is not None:
-        if not 0 <= args.seed < 2**31:
-            raise UsageError(f"--seed must be in [0, 2^31), got {args.seed}")
         return generate_level(args.seed), f"seed:{args.seed}"
     from app.ui.server import shipped_levels
 
@@ -119,10 +122,10 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 < args.port < 65536:
         raise UsageError(f"--port must be in 1 … 65535, got {args.port}")
+    check_host(args.host)  # a host refused is refused before any warning about serving on it
     if args.host not in ("127.0.0.1", "localhost", "::1"):
         print(f"romeo-maze play: warning: serving on {args.host}: anyone who can reach this machine "
               "can watch and steer the robot", file=sys.stderr)
-    check_host(args.host)
     stop = threading.Event()
 
     def on_signal(signum, frame) -> None:
@@ -132,8 +135,12 @@ def run(args: argparse.Namespace) -> int:
     session = app = None
     try:
         session = make_session(args)
-        app = MazeApp(session, host=args.host, port=args.port, show_robot=not args.no_3d_robot,
-                      scene_rate_hz=args.scene_hz, initial_bias=args.bias)
+        with naming_flags(FLAGS):
+            app = MazeApp(session, host=args.host, port=args.port, show_robot=not args.no_3d_robot,
+                          scene_rate_hz=args.scene_hz, initial_bias=args.bias)
+        if app.server.get_port() != args.port:  # viser moves on to the next free port
+            print(f"romeo-maze play: port {args.port} is taken; serving on port {app.server.get_port()}",
+                  file=sys.stderr)
         # Ctrl-C / SIGTERM end the wait below once the server is up (before, they interrupt)
         previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         print(f"romeo-maze play: open {app.url}  (Ctrl-C to stop)", flush=True)

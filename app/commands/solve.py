@@ -18,6 +18,7 @@ import argparse
 import json
 from pathlib import Path
 
+from app.commands import naming_flags, seed
 from app.errors import UsageError
 from app.robot.bias import BIAS_PRESETS, MAX_BIAS_SCALE, bias_scale_error, presets_help
 from app.robot.connect import ROBOT_HELP
@@ -27,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("solve", help="Romeo plays a maze level, headless (--game-only: an ideal tray, no robot)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--maze", metavar="FILE", help="level file (.toml), or the name of a shipped level")
-    which.add_argument("--seed", type=int, metavar="N", help="play the level generated from seed N")
+    which.add_argument("--seed", type=seed, metavar="N", help="play the level generated from seed N")
     p.add_argument("--game-only", action="store_true", help="ideal tray with a first-order lag, no robot")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--lag", type=float, default=0.3, metavar="S", help="tray lag time constant (s, default 0.3)")
@@ -38,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     robot.add_argument("--robot", default="sim", metavar="ROBOT", help=ROBOT_HELP)
     robot.add_argument("--bias", choices=BIAS_PRESETS, default="paper", help=presets_help("paper"))
     robot.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help=f"scale of the bias preset (0 … {MAX_BIAS_SCALE:g})")
-    robot.add_argument("--record", metavar="DIR", help="write the plots (PNG) and the AR camera view (GIF) here")
+    robot.add_argument("--record", metavar="DIR", help="write the plots (PNG) and the AR camera view (MP4, with a GIF preview) here")
     robot.add_argument("--scheme", choices=("master_slave", "independent"), default="master_slave",
                        help="dual-arm scheme: eq. (16) master/slave (default), or an independent slave (comparison)")
     robot.add_argument("--target", choices=("blobs", "aruco"), default="blobs", help="hand targets (default: 4 blobs)")
@@ -46,14 +47,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        help="what the start pose is levelled against: the table the eye sees (default; both poses "
                             "in the camera frame, so the extrinsic error cancels), or the torso frame through the "
                             "head's kinematics; without a table in view, table falls back to torso with a message")
-    robot.add_argument("--sim-seed", type=int, default=0, metavar="N", help="seed of the simulation's noise")
+    robot.add_argument("--sim-seed", type=seed, default=0, metavar="N", help="seed of the simulation's noise")
     robot.add_argument("--max-time", type=float, default=200.0, metavar="S", help="stop after S simulated seconds")
     gen = p.add_argument_group("generated levels (with --seed)")
-    gen.add_argument("--rows", type=int, default=4, help="rooms along the tray's depth (default 4)")
-    gen.add_argument("--cols", type=int, default=6, help="rooms along the tray's width (default 6)")
-    gen.add_argument("--loops", type=int, default=2, help="extra openings making cycles (default 2)")
-    gen.add_argument("--holes", type=int, default=2, help="holes (default 2)")
+    gen.add_argument("--rows", type=int, help="rooms along the tray's depth (default 4)")
+    gen.add_argument("--cols", type=int, help="rooms along the tray's width (default 6)")
+    gen.add_argument("--loops", type=int, help="extra openings making cycles (default 2)")
+    gen.add_argument("--holes", type=int, help="holes (default 2)")
     p.set_defaults(run=run)
+
+
+#: The flags of the generator's parameters (None when not given: the generator's defaults).
+LEVEL_FLAGS = {"rows": "--rows", "cols": "--cols", "loops": "--loops", "holes": "--holes"}
+#: The config fields the other flags set (`naming_flags` names the flags in their errors).
+CONFIG_FLAGS = {"lag": "--lag", "tilt_limit": "--tilt-limit", "time_limit_s": "--time-limit",
+                "max_sim_time_s": "--max-time", "bias_scale": "--bias-scale"}
 
 
 def resolve_level_path(maze: str) -> Path:
@@ -75,28 +83,27 @@ def resolve_level_path(maze: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     from game.autoplayer import PlayerConfig
-    from game.errors import GameError
     from game.generator import generate_level
     from game.level import load_level
     from game.solve import SolveConfig, solve_level
 
+    shape = {name: getattr(args, name) for name in LEVEL_FLAGS if getattr(args, name) is not None}
+    if shape and args.seed is None:
+        raise UsageError(f"{', '.join(LEVEL_FLAGS[n] for n in shape)}: only with --seed (they shape a generated level)")
     if args.maze is not None:
         level = load_level(resolve_level_path(args.maze))
     elif args.seed is not None:
-        if not 0 <= args.seed < 2**31:
-            raise UsageError(f"--seed must be in [0, 2^31), got {args.seed}")
-        level = generate_level(args.seed, rows=args.rows, cols=args.cols, loops=args.loops, holes=args.holes)
+        with naming_flags(LEVEL_FLAGS):
+            level = generate_level(args.seed, **shape)
     else:
         from app.control.run import default_level
 
         level = default_level()
     if not args.game_only:
         return run_robot(args, level)
-    try:
+    with naming_flags(CONFIG_FLAGS):  # a bad option value
         player = PlayerConfig() if args.tilt_limit is None else PlayerConfig(tilt_limit=args.tilt_limit)
         config = SolveConfig(lag=args.lag, time_limit_s=args.time_limit)
-    except GameError as exc:  # a bad option value
-        raise UsageError(str(exc)) from None
     recorder = None
     if args.video is not None:
         from game.video import VideoRecorder
@@ -144,14 +151,15 @@ def run_robot(args: argparse.Namespace, level) -> int:
         except OSError as exc:
             raise UsageError(f"--record {args.record!r}: cannot write there ({exc.strerror or exc})") from None
     demo_config = None
-    if args.tilt_limit is not None:
-        from app.control.maze import MazeConfig
+    with naming_flags(CONFIG_FLAGS):
+        if args.tilt_limit is not None:
+            from app.control.maze import MazeConfig
 
-        demo_config = MazeConfig(scheme=args.scheme, tilt_limit=args.tilt_limit)
-    config = MazeRunConfig(level=level, robot=args.robot, bias=args.bias, bias_scale=args.bias_scale, seed=args.sim_seed,
-                           target=args.target, scheme=args.scheme, level_reference=args.level_reference,
-                           max_sim_time_s=args.max_time,
-                           record=None if args.record is None else Path(args.record))
+            demo_config = MazeConfig(scheme=args.scheme, tilt_limit=args.tilt_limit)
+        config = MazeRunConfig(level=level, robot=args.robot, bias=args.bias, bias_scale=args.bias_scale,
+                               seed=args.sim_seed, target=args.target, scheme=args.scheme,
+                               level_reference=args.level_reference, max_sim_time_s=args.max_time,
+                               record=None if args.record is None else Path(args.record))
     result = run_maze(config, demo_config=demo_config)
     out = result.as_dict()
     if args.json:
