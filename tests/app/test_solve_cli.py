@@ -99,3 +99,38 @@ def test_robot_run_refuses_options_it_cannot_honour_in_one_line(option):
     proc = _solve(*option)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines()[-1].startswith("romeo-maze solve: error:")
+
+
+@pytest.mark.parametrize("when", ["render child starting", "after 4 s"])
+def test_ctrl_c_ends_a_robot_solve_within_a_second_or_so(when):
+    """SIGINT (the shell's Ctrl-C to the command alone, as `kill -INT` or `timeout -s INT` send it)
+    ends the run with the "interrupted" line and status 130, without waiting for the render child
+    to finish building its scene (it used to take 5 s on a loaded machine)."""
+    import os
+    import signal
+    import time
+
+    import psutil
+
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "solve"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # not ignored
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < (60 if when == "render child starting" else 4):
+            if when == "render child starting" and any(
+                    "render_process import _serve" in " ".join(c.cmdline())
+                    for c in psutil.Process(proc.pid).children()):
+                break
+            time.sleep(0.02)
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        took = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "romeo-maze solve: interrupted"
+    assert took < 3.0, f"{took:.1f} s to end after SIGINT"

@@ -30,6 +30,9 @@ from servo.camera import CameraIntrinsics
 #: Seconds to wait for the child to start (it builds its own PyBullet scene) or to render.
 START_TIMEOUT_S = 90.0
 RENDER_TIMEOUT_S = 30.0
+#: Seconds `close` gives a ready child to end at end of input before killing it: it renders only,
+#: so killing loses nothing, and Ctrl-C must not wait for it.
+CLOSE_TIMEOUT_S = 1.0
 
 
 class RenderProcess:
@@ -39,12 +42,17 @@ class RenderProcess:
         if target_kind not in ("blobs", "aruco"):
             raise RobotError(f"target must be 'blobs' or 'aruco', got {target_kind!r}")
         self.pending = False
+        self._ready = False
         self._proc: subprocess.Popen | None = subprocess.Popen(
             [sys.executable, "-c", f"from app.robot.sim.render_process import _serve; _serve({target_kind!r}, {table_mat!r})"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         )  # buffered pipes: one message in flight at a time, so select() on the fd is exact
-        if self._receive(START_TIMEOUT_S) != "ready":
-            self.close()
+        try:
+            self._ready = self._receive(START_TIMEOUT_S) == "ready"
+        finally:  # also on Ctrl-C while the child starts: `close` kills a child that is not ready
+            if not self._ready:
+                self.close()
+        if not self._ready:
             raise RobotError("the render process did not start")
 
     def _receive(self, timeout: float) -> Any:
@@ -54,7 +62,7 @@ class RenderProcess:
             raise RobotError(f"the render process did not answer within {timeout:.0f} s")
         try:
             return pickle.load(self._proc.stdout)
-        except EOFError:
+        except (EOFError, pickle.UnpicklingError):  # ended, or killed mid-message (Ctrl-C reaches it too)
             raise RobotError("the render process stopped") from None
 
     def submit(self, q: dict[str, float], closure: dict[str, float], poses: dict[str, np.ndarray],
@@ -81,26 +89,37 @@ class RenderProcess:
         return None if self._proc is None else self._proc.pid
 
     def close(self) -> None:
-        """Stop the child; harmless twice."""
+        """Stop the child; harmless twice.
+
+        A child still starting (building its scene, seconds on a loaded machine) is killed at once;
+        a ready one is given `CLOSE_TIMEOUT_S` to end at end of input.
+        """
         proc, self._proc = self._proc, None
         if proc is None:
             return
         try:
-            if self.pending:  # drain the render in flight: the child blocks until its image is read
-                self.pending = False
-                self._proc = proc
-                try:
-                    self._receive(RENDER_TIMEOUT_S)
-                finally:
-                    self._proc = None
-            proc.stdin.close()  # the child ends at end of input
-            proc.wait(timeout=5.0)
+            if self._ready:  # a child still starting is not waited for: killed below
+                if self.pending:  # drain the render in flight: the child blocks until its image is read
+                    self.pending = False
+                    self._proc = proc
+                    try:
+                        self._receive(RENDER_TIMEOUT_S)
+                    finally:
+                        self._proc = None
+                proc.stdin.close()  # the child ends at end of input
+                proc.wait(timeout=CLOSE_TIMEOUT_S)
         except (OSError, RobotError, subprocess.TimeoutExpired):
-            proc.kill()
-            proc.wait()
-        finally:
-            if proc.stdout is not None:
-                proc.stdout.close()
+            pass
+        finally:  # also on Ctrl-C in the drain: never leave the child behind
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            for pipe in (proc.stdin, proc.stdout):
+                if pipe is not None and not pipe.closed:
+                    try:
+                        pipe.close()
+                    except OSError:  # stdin's flush to a killed child
+                        pass
 
     def __del__(self) -> None:
         self.close()

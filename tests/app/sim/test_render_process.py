@@ -37,3 +37,28 @@ def test_shutdown_ends_the_render_process_even_with_a_render_in_flight():
     assert robot.render_process.pid is None
     with pytest.raises(ProcessLookupError):  # the child is gone (ended and reaped)
         os.kill(pid, 0)
+
+
+def _render_children() -> list:
+    import psutil
+
+    return [c for c in psutil.Process().children(recursive=True)
+            if any("render_process import _serve" in part for part in c.cmdline())]
+
+
+def test_ctrl_c_while_the_child_starts_kills_it_at_once():
+    """Ctrl-C during the child's start (it builds its scene: seconds on a loaded machine) must not
+    wait for it to be ready: the interrupted constructor kills it."""
+    import signal
+    import threading
+    import time
+
+    from app.robot.sim.render_process import RenderProcess
+
+    timer = threading.Timer(0.3, signal.pthread_kill, (threading.main_thread().ident, signal.SIGINT))
+    timer.start()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        RenderProcess("blobs")
+    assert time.monotonic() - t0 < 1.0
+    assert _render_children() == []
