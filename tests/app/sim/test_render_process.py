@@ -62,3 +62,22 @@ def test_ctrl_c_while_the_child_starts_kills_it_at_once():
         RenderProcess("blobs")
     assert time.monotonic() - t0 < 1.0
     assert _render_children() == []
+
+
+def test_a_child_killed_mid_image_is_a_robot_error_not_a_traceback():
+    """A terminal's Ctrl-C reaches the child too: killed while it writes an image (larger than a
+    pipe's buffer, so it blocks half-way), the parent reads a truncated pickle: "stopped"."""
+    import signal
+    import time
+
+    from app.errors import RobotError
+
+    robot = SimRobot(SimConfig(async_render=True, latency_frames=1))
+    try:
+        robot.step_frame()  # submits frame 1: the child renders it and blocks writing it
+        time.sleep(1.0)
+        os.kill(robot.render_process.pid, signal.SIGKILL)
+        with pytest.raises(RobotError, match="render process stopped"):
+            robot.step_frame()  # collects it
+    finally:
+        robot.shutdown()
