@@ -134,3 +134,46 @@ def test_ctrl_c_ends_a_robot_solve_within_a_second_or_so(when):
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "romeo-maze solve: interrupted"
     assert took < 3.0, f"{took:.1f} s to end after SIGINT"
+
+
+def _one_error_line(proc: subprocess.CompletedProcess) -> str:
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("romeo-maze solve: error: ")
+    return lines[0]
+
+
+@pytest.mark.parametrize("option", [["--sim-seed", "-3"], ["--sim-seed", str(2**31)], ["--seed", "-1", "--game-only"]])
+def test_seeds_out_of_range_are_refused_before_any_run(option):
+    line = _one_error_line(_solve(*option, "--max-time", "1"))
+    assert f"argument {option[0]}: must be in [0, 2^31)" in line
+
+
+def test_too_many_rooms_say_the_largest_that_fits():
+    line = _one_error_line(_solve("--seed", "1", "--rows", "100", "--cols", "100", "--game-only"))
+    assert "--rows=100, --cols=100" in line and "the largest that fits is --rows=31, --cols=41" in line
+    assert "ball_radius" not in line
+
+
+@pytest.mark.parametrize("option", [["--rows", "3"], ["--cols", "3"], ["--loops", "0"], ["--holes", "1"]])
+def test_level_shape_flags_without_seed_are_refused(option):
+    for level in ([], ["--maze", "first_steps"]):
+        line = _one_error_line(_solve(*option, *level, "--game-only"))
+        assert f"{option[0]}: only with --seed" in line
+
+
+@pytest.mark.parametrize(("option", "message"), [
+    (["--game-only", "--lag", "-1"], "--lag must be in [0, 2] seconds"),
+    (["--game-only", "--tilt-limit", "-1"], "--tilt-limit must be in [0.01, 0.6] rad"),
+    (["--game-only", "--time-limit", "-1"], "--time-limit must be > 0 seconds"),
+    (["--tilt-limit", "9"], "--tilt-limit must be in [0.01, 0.5] rad"),
+    (["--seed", "1", "--rows", "0", "--game-only"], "--rows must be an integer ≥ 1"),
+])
+def test_bad_values_name_the_flag_not_the_config_field(option, message):
+    assert message in _one_error_line(_solve(*option))
+
+
+def test_help_says_record_writes_an_mp4():
+    out = _solve("--help").stdout
+    assert "MP4" in " ".join(out.split())

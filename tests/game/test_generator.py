@@ -1,7 +1,7 @@
 import pytest
 
 from game.errors import GameError
-from game.generator import generate_level, level_to_toml
+from game.generator import generate_level, level_to_toml, most_rooms
 from game.level import distances_to_goal, parse_level
 
 
@@ -53,3 +53,14 @@ def test_generator_refuses_bad_sizes():
         generate_level(0, rows=0, cols=4)
     with pytest.raises(GameError, match="holes"):
         generate_level(0, rows=3, cols=4, holes=-1)
+
+
+def test_too_many_rooms_are_refused_with_the_largest_that_fits():
+    """The default cell fills the tray and the default ball shrinks with it: past most_rooms() the
+    ball would be smaller than the smallest one played; the error says how many rooms fit."""
+    rows, cols = most_rooms()
+    assert (rows, cols) == (31, 41)
+    generate_level(1, rows=rows, cols=cols, loops=0, holes=0)  # the largest fits
+    for too_many in ({"rows": rows + 1, "cols": 1}, {"rows": 1, "cols": cols + 1}):
+        with pytest.raises(GameError, match=rf"too many rooms .* the largest that fits is rows={rows}, cols={cols}"):
+            generate_level(1, **too_many)

@@ -39,15 +39,59 @@ def test_no_robot_builds_the_ideal_session_in_the_asked_mode():
         session.close()
 
 
+def status(argv: list[str]) -> int:
+    """main's exit status (argparse's mistakes exit through SystemExit)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["--port", "0"], "--port"),
     (["--seed", "-1", "--no-robot"], "--seed"),
     (["--maze", "no_such_level", "--no-robot"], "no_such_level"),
+    (["--scene-hz", "100", "--no-robot"], "--scene-hz must be in [0.5, 30] Hz, got 100"),
 ])
 def test_bad_arguments_print_one_line_and_exit_2(capsys, argv, message):
-    assert main(["play", *argv]) == 2
+    assert status(["play", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and message in err[0]
+    assert len(err) == 1 and message in err[0] and err[0].startswith("romeo-maze play: error: ")
+
+
+def test_a_host_refused_is_refused_before_the_warning_about_serving_on_it(capsys):
+    assert status(["play", "--no-robot", "--host", "bogus.invalid"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("romeo-maze play: error: --host 'bogus.invalid'")
+
+
+def test_a_taken_port_is_said_with_the_one_used():
+    """viser moves on to the next free port: the user is told, and the URL printed is the one served."""
+    import re
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        proc = subprocess.Popen([sys.executable, "-m", "app.cli", "play", "--no-robot", "--port", str(port)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        try:
+            deadline = time.monotonic() + 120
+            line = ""
+            while "open http" not in line and time.monotonic() < deadline and proc.poll() is None:
+                line = proc.stdout.readline()
+        finally:
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=60)
+    served = int(re.search(r"open http://127\.0\.0\.1:(\d+)", line).group(1))
+    assert served != port
+    assert f"romeo-maze play: port {port} is taken; serving on port {served}" in err
 
 
 def test_play_refuses_a_host_this_machine_cannot_serve_on():
