@@ -2,8 +2,9 @@
 
 Runs `app.control.grasp_run.run_grasp` (the robot of `--robot`, default the in-process PyBullet
 simulation with its "grasp" scene) and prints a summary, or with `--json` one JSON object (the
-fields of `GraspRunResult`); exit 0 when the demo succeeded (box delivered / can put back, judged
-from the simulator's truth), 1 when it failed, 2 for a bad option. `--record DIR` writes Figs. 7-8
+fields of `GraspRunResult`); exit 0 when the demo succeeded (the sequence ended in its final phase
+without failure, and where the simulator's truth exists — not through the bridge — the box was
+delivered / the can put back), 1 when it failed, 2 for a bad option. `--record DIR` writes Figs. 7-8
 (task error and arm joint velocities over the PBVS) and the eye's view with the tracked models
 drawn. `--teach` instead teaches the grasp by vision (eq. 4) and writes assets/grasps/<object>.toml
 (or `--grasp-dir DIR`).
@@ -38,8 +39,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--record", metavar="DIR", help="write Figs. 7-8 (PNG) and the eye's view (MP4/GIF) here")
     p.add_argument("--max-time", type=float, default=120.0, metavar="S", help="stop after S simulated seconds")
-    p.add_argument("--feature", choices=("cylinder", "pose"), default="cylinder",
-                   help="the can's hand task: 5-DOF cylinder PBVS (default) or 6-DOF PBVS (comparison)")
+    p.add_argument("--feature", choices=("cylinder", "pose"), default=None,
+                   help="can only: the hand task: 5-DOF cylinder PBVS (default) or 6-DOF PBVS (comparison)")
     p.add_argument("--teach", action="store_true", help="teach the grasp by vision and write it (no demo)")
     p.add_argument("--grasp-dir", metavar="DIR", help="with --teach: write the grasp here (default assets/grasps)")
     p.set_defaults(run=run)
@@ -58,6 +59,8 @@ def _check(args: argparse.Namespace) -> None:
             raise UsageError(f"--{name.replace('_', '-')} must be two finite numbers")
     if args.object_yaw is not None and not math.isfinite(args.object_yaw):
         raise UsageError("--object-yaw must be finite")
+    if args.feature is not None and args.task != "can":
+        raise UsageError("--feature is for the can demo (the box's hand task is the 6-DOF PBVS)")
     if args.person_xy is not None and args.task != "box":
         raise UsageError("--person-xy is for the box demo (the can is put back, not handed over)")
     if args.grasp_dir is not None and not args.teach:
@@ -96,19 +99,33 @@ def run(args: argparse.Namespace) -> int:
                             sim_seed=args.sim_seed, object_xy=None if args.object_xy is None else tuple(args.object_xy),
                             object_yaw=args.object_yaw,
                             person_xy=None if args.person_xy is None else tuple(args.person_xy),
-                            max_time_s=args.max_time, robot=args.robot, record=args.record, feature=args.feature)
+                            max_time_s=args.max_time, robot=args.robot, record=args.record,
+                            feature=args.feature or "cylinder")
     result = run_grasp(config)
     if args.json:
         print(json.dumps(result.as_dict()))
     else:
-        outcome = ("delivered" if result.delivered else "not delivered") if args.task == "box" else \
-            ("put back" if result.put_back else "not put back")
-        err = "" if result.final_error_mm is None else \
-            f", closed at {result.final_error_mm:.1f} mm / {result.final_error_deg:.1f}° " \
-            f"(truth {result.truth_grasp_error_mm:.1f} mm / {result.truth_grasp_error_deg:.1f}°)"
-        print(f"{args.task}: {'grasped' if result.grasped else 'not grasped'}, {outcome}{err}; "
+        print(f"{args.task}: {_outcome(result)}{_closing(result)}; "
               f"{result.sim_time_s:.1f} s simulated, {result.loop_hz:.1f} Hz"
               + (f"; failed: {result.failure}" if result.failure else ""))
         for f in result.files:
             print(f"  wrote {f}")
     return 0 if result.success else 1
+
+
+def _outcome(result) -> str:
+    """What the run knows of the outcome: the simulator's truth, else the sequence's end."""
+    if result.grasped is None:  # no simulator truth (a NAOqi robot)
+        return f"{'done' if result.phase == 'done' else 'stopped in phase ' + result.phase} (no simulator truth)"
+    done = ("delivered" if result.delivered else "not delivered") if result.task == "box" else \
+        ("put back" if result.put_back else "not put back")
+    return f"{'grasped' if result.grasped else 'not grasped'}, {done}"
+
+
+def _closing(result) -> str:
+    """The PBVS error when the hand closed, and the true one where known."""
+    if result.final_error_mm is None:
+        return ""
+    truth = "" if result.truth_grasp_error_mm is None else \
+        f" (truth {result.truth_grasp_error_mm:.1f} mm / {result.truth_grasp_error_deg:.1f}°)"
+    return f", closed at {result.final_error_mm:.1f} mm / {result.final_error_deg:.1f}°{truth}"

@@ -2,7 +2,8 @@
 
 A pure function of its config (the sweep calls it in worker processes): it opens the robot
 (`app.robot.connect.open_robot`, the simulation's preset "grasp" with the object at the grasp spot
-or where asked, the other one parked), runs the demo's sequence on the control loop
+or where asked, the other one parked; through the bridge, naoqi-sim's scene is set the same way),
+runs the demo's sequence on the control loop
 (`app.control.loop.ControlLoop`) until it ends or `max_time_s`, and judges the outcome from the
 simulator's truth (evaluation only, never given to the controller):
 
@@ -120,8 +121,10 @@ class GraspRunResult:
     track_losses: int
     min_joint_limit_margin_rad: float
     """Smallest distance of an arm joint from its limits over the run (rad)."""
-    arm_path_m: float
-    """Length of the true hand-target path during the grasp PBVS (m)."""
+    arm_path_m: float | None
+    """Length of the hand-target path during the grasp PBVS (m): the true one where the simulator's
+    truth exists, else the believed one, from the encoders the controller sees through its model
+    (their noise included); None if the grasp phase never ran."""
     put_back_offset_mm: float | None = None
     """Can: how far (horizontally) from where it stood when grasped it ends (truth, mm); None for the box."""
     files: tuple[str, ...] = ()
@@ -133,18 +136,49 @@ class GraspRunResult:
 
     @property
     def success(self) -> bool:
-        return bool(self.grasped and (self.delivered if self.task == "box" else self.put_back)) and self.failure is None
+        """The sequence ended in its final phase without failure and, where the simulator's truth
+        exists (`grasped` not None), the truth agrees: grasped, and delivered / put back."""
+        if self.failure is not None or self.phase != "done":
+            return False
+        if self.grasped is None:  # through the bridge: what the run knows is the sequence's end
+            return True
+        return bool(self.grasped and (self.delivered if self.task == "box" else self.put_back))
 
 
-def _placements(config: GraspRunConfig) -> dict:
+def _arrangement(config: GraspRunConfig) -> list[tuple[str, tuple[float, float], float]]:
+    """(object, (x, y), yaw) of the demo's scene, in the order to place them: the other object parked
+    first, then the demo's at its grasp spot (or where asked); one place for both robots."""
     from app.robot.sim import scene
 
     other = "can" if config.task == "box" else "box"
     xy = config.object_xy if config.object_xy is not None else scene.grasp_spot_xy(config.task)
     yaw = config.object_yaw if config.object_yaw is not None else scene.GRASP_SPOT_YAW[config.task]
-    return {f"{config.task}_xy": tuple(float(v) for v in xy), f"{config.task}_yaw": float(yaw),
-            f"{other}_xy": scene.PARKED_XY[other],
-            "person_xy": None if config.person_xy is None else tuple(float(v) for v in config.person_xy)}
+    return [(other, scene.PARKED_XY[other], scene.GRASP_SPOT_YAW[other]),
+            (config.task, tuple(float(v) for v in xy), float(yaw))]
+
+
+def _placements(config: GraspRunConfig) -> dict:
+    """The `SimConfig` fields of the demo's scene (`_arrangement`) for the in-process simulation."""
+    fields = {}
+    for name, xy, yaw in _arrangement(config):
+        fields[f"{name}_xy"], fields[f"{name}_yaw"] = xy, yaw
+    fields["person_xy"] = None if config.person_xy is None else tuple(float(v) for v in config.person_xy)
+    return fields
+
+
+def _arrange_remote(backend, config: GraspRunConfig) -> None:
+    """Through the bridge, the same scene as in-process: on naoqi-sim (its `RomeoMazeScene` service)
+    the objects are placed as `_arrangement` says (the person too if asked); a real Romeo's are
+    placed by hand, so asking for a place there is a usage error."""
+    if not backend.serves_scene():
+        if config.object_xy is not None or config.object_yaw is not None or config.person_xy is not None:
+            raise UsageError("--object-xy, --object-yaw and --person-xy place the simulated scene: "
+                             f"{config.robot} has none (place the objects by hand)")
+        return
+    for name, xy, yaw in _arrangement(config):
+        backend.place_object(name, xy, yaw)
+    if config.person_xy is not None:
+        backend.move_person(config.person_xy)
 
 
 def build_sequence(task: str, robot, *, feature: str = "cylinder", config: GraspConfig | None = None):
@@ -171,6 +205,12 @@ def run_grasp(config: GraspRunConfig, *, grasp_config: GraspConfig | None = None
     sim_config = SimConfig(seed=config.sim_seed, preset="grasp", bias=preset_bias(config.bias, config.bias_scale),
                            latency_frames=1, image_noise_std=config.image_noise_std, **_placements(config))
     backend = open_robot(config.robot, sim=sim_config)
+    if config.robot != "sim":
+        try:
+            _arrange_remote(backend, config)
+        except BaseException:
+            backend.shutdown()
+            raise
     truth_of = getattr(backend, "truth", None)
     truth = truth_of() if callable(truth_of) else None  # evaluation only
     grasp = load_grasp(config.task)
@@ -184,7 +224,7 @@ def run_grasp(config: GraspRunConfig, *, grasp_config: GraspConfig | None = None
     truth_err: tuple[float, float] | None = None
     start_xy: np.ndarray | None = None
     margin = math.inf
-    path = 0.0
+    path: float | None = None
     last_h: np.ndarray | None = None
     with backend.start() as robot:
         sequence = build_sequence(config.task, robot, feature=config.feature, config=grasp_config)
@@ -192,6 +232,7 @@ def run_grasp(config: GraspRunConfig, *, grasp_config: GraspConfig | None = None
         arm_names = sequence.layout.chain("arm")
         q_min, q_max = robot.position_limits(arm_names)
         K = robot.intrinsics("left_eye")
+        hand_t = _believed_hand_t(robot)
 
         def after(loop: ControlLoop, result) -> bool:
             nonlocal grasped, t_grasp, truth_err, start_xy, margin, path, last_h
@@ -199,12 +240,11 @@ def run_grasp(config: GraspRunConfig, *, grasp_config: GraspConfig | None = None
             q = dict(zip(loop.joints.names, loop.joints.q))
             qa = np.array([q[n] for n in arm_names])
             margin = min(margin, float(np.min(np.minimum(qa - q_min, q_max - qa))))
+            if result.phase == "grasp":
+                h = truth.tMh(SIDE).translation if truth is not None else hand_t(q)
+                path = (path or 0.0) + (0.0 if last_h is None else float(np.linalg.norm(h - last_h)))
+                last_h = h
             if truth is not None:
-                if result.phase == "grasp":
-                    h = truth.tMh(SIDE).translation
-                    if last_h is not None:
-                        path += float(np.linalg.norm(h - last_h))
-                    last_h = h
                 if result.phase == "close" and truth_err is None:
                     tMo = truth.tMo(config.task)
                     start_xy = tMo.translation[:2].copy()
@@ -259,6 +299,21 @@ def run_grasp(config: GraspRunConfig, *, grasp_config: GraspConfig | None = None
         track_losses=0 if snap is None else snap.track_losses,
         min_joint_limit_margin_rad=float(margin), arm_path_m=path,
         put_back_offset_mm=back_mm, files=files)
+
+
+def _believed_hand_t(robot):
+    """q (name → rad) ↦ where the controller's model puts the left hand target in t (m): tMw(q)·wMh."""
+    from app.robot.romeo import WRIST_FRAME
+
+    model = robot.model()
+    data = model.create_data()
+    wMh = pin.SE3(robot.hand_target_pose(SIDE))
+
+    def hand_t(q: dict[str, float]) -> np.ndarray:
+        model.forward(data, model.q_from_dict(q))
+        return (model.tMf(data, WRIST_FRAME[SIDE]) * wMh).translation.copy()
+
+    return hand_t
 
 
 def _truth_error(grasp, tMo: pin.SE3, tMh: pin.SE3, task: str) -> tuple[float, float]:

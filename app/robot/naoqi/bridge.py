@@ -21,6 +21,9 @@ The services a real Romeo has, and what the bridge does with them:
 - **Safety** — every call goes through a `link.NaoqiLink` with a timeout: a failed or timed-out
   call, or `session.disconnected`, raises `RobotError` (one line) at once and every later call
   too; a refused command holds the robot before raising.
+- **The scene** (naoqi-sim only) — `place_object` / `move_person` through naoqi-sim's own
+  `RomeoMazeScene` service, as `SimRobot`'s: what a person does to the table, never the controller;
+  `serves_scene()` tells whether the robot has it (a real Romeo's objects are placed by hand).
 - **Beliefs** — intrinsics, model and hand-target poses are the nominal calibration under
   `config.bias`, exactly what `SimRobot` gives for the same bias.
 
@@ -115,6 +118,7 @@ class NaoqiRobot(RomeoBackend):
             self._streamed = False
             self._one_fraction = False  # the robot takes one fraction per setAngles (set on refusal)
             self._fraction_lists_work = False
+            self._scene = None  # the RomeoMazeScene proxy, looked up on first use
             self._handles: dict[str, str] = {}
             self._frames: dict[str, Frame] = {}
             self._counts: dict[str, int] = {}
@@ -295,6 +299,33 @@ class NaoqiRobot(RomeoBackend):
         side = self._side(side)
         angle = nq.HAND_CLOSED if closed else nq.HAND_OPEN
         self._link.call(self._motion, "setAngles", [nq.HAND_JOINT[side]], [angle], [nq.HAND_FRACTION])
+
+    # ------------------------------------------------------------------ the scene (naoqi-sim only)
+    def serves_scene(self) -> bool:
+        """Whether the robot places its objects on request (naoqi-sim's `RomeoMazeScene`; a Romeo does not)."""
+        if self._scene is None:
+            try:
+                self._scene = self._link.service(nq.SCENE_SERVICE)
+            except RobotError:
+                if self._link.lost is not None:
+                    raise
+                self._scene = False
+        return self._scene is not False
+
+    def _scene_call(self, method: str, *args):
+        if not self.serves_scene():
+            raise RobotError(f"NAOqi at {self.config.url} has no {nq.SCENE_SERVICE} service: "
+                             "a real robot's objects are placed by hand")
+        return self._link.call(self._scene, method, *args)
+
+    def place_object(self, name: str, xy: tuple[float, float], yaw: float) -> None:
+        """Put the box or the can upright on naoqi-sim's table at (x, y) (t, m), turned by yaw (rad);
+        RobotError with naoqi-sim's reason if refused (off the table, held, on the other object)."""
+        self._scene_call("placeObject", str(name), float(xy[0]), float(xy[1]), float(yaw))
+
+    def move_person(self, xy: tuple[float, float]) -> None:
+        """Make naoqi-sim's person stand at (x, y) on the floor (t, m)."""
+        self._scene_call("movePerson", float(xy[0]), float(xy[1]))
 
     # ------------------------------------------------------------------ Robot: time
     def time(self) -> float:

@@ -27,6 +27,8 @@ CHAINS: dict[str, tuple[str, ...]] = {
 ALL_NAMES = CHAINS["Body"]
 """Every joint name naoqi-sim serves: the 22 active joints, then the hands."""
 
+SCENE_SERVICE = "RomeoMazeScene"
+"""naoqi-sim's own service placing the box, the can and the person (`services.SimScene`; no NAOqi has it)."""
 DEFAULT_CAMERA_INDEX: dict[str, int] = {"left_eye": 0, "right_eye": 1}
 """`ALVideoDevice` camera index of each eye (what visp_naoqi subscribed on Romeo's eye module);
 the bridge's `--camera` setting overrides the left eye's, the right eye's is the next index."""

@@ -11,11 +11,18 @@ is set to errors only), and a remote exception arrives as ``RuntimeError("ValueE
 'ValueError: bad joint'
 >>> connect_reason(RuntimeError("Connect error: 111: Connecti"))
 'connection refused (nothing listens there: is NAOqi or romeo-maze naoqi-sim running?)'
+>>> listen_problem("999.1.1.1", 9559)
+'999.1.1.1 is not an IP address (four numbers 0…255)'
+>>> listen_problem("nonexistent.invalid", 9559)
+"unknown host 'nonexistent.invalid'"
 """
 
 from __future__ import annotations
 
+import errno
+import ipaddress
 import re
+import socket
 
 from app.errors import UsageError
 
@@ -45,6 +52,39 @@ def first_line(exc: BaseException) -> str:
     """The first non-empty line of an exception's message (qi appends the remote traceback)."""
     text = str(exc).strip()
     return text.splitlines()[0].strip() if text else type(exc).__name__
+
+
+def listen_problem(host: str, port: int) -> str | None:
+    """Why `host`:`port` cannot be listened on, found with the socket module before qi tries (qi's own
+    error is cut short after "…one of the requested endpoints:"), or None if a test bind succeeds."""
+    if host and set(host) <= set("0123456789."):
+        try:
+            ipaddress.IPv4Address(host)
+        except ValueError:
+            return f"{host} is not an IP address (four numbers 0…255)"
+    try:
+        family, _, _, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
+    except (socket.gaierror, UnicodeError):
+        return f"unknown host {host!r}"
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as a listener does: TIME_WAIT is no obstacle
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                return f"port {port} is in use (another naoqi-sim or NAOqi? --port 0 takes a free one)"
+            if exc.errno == errno.EADDRNOTAVAIL:
+                return f"{host} is not an address of this machine"
+            if exc.errno == errno.EACCES:
+                return f"permission denied for port {port} (ports below 1024 need root)"
+            return exc.strerror or str(exc)
+    return None
+
+
+def listen_reason(exc: BaseException) -> str:
+    """qi's reason for a failed listen, when it gives one (its text is often cut after a colon)."""
+    message = first_line(exc).rstrip()
+    return message if message and not message.endswith(":") else "qi could not listen there (no reason given)"
 
 
 def connect_reason(exc: BaseException) -> str:

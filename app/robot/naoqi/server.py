@@ -7,7 +7,9 @@ targets the services received, sends the motor velocities to the simulation, ste
 the subscribed cameras and publishes the images with their simulation-clock stamps. It paces
 simulated time at `rate` × the wall clock (slower, never in catch-up bursts, if the machine cannot
 keep up). The services (`services`) only read and write the
-published `RobotState` under its lock.
+published `RobotState` under its lock; the one that changes the world (`RomeoMazeScene`: placing
+the box, the can and the person, as a person would on the real robot's table) hands its change to
+the simulation thread (`on_sim_thread`), which applies it between two motion cycles.
 
     with NaoqiSim(NaoqiSimConfig(port=0, rate=2.0)) as server:
         print(server.url)                  # tcp://127.0.0.1:PORT
@@ -17,8 +19,10 @@ published `RobotState` under its lock.
 from __future__ import annotations
 
 import math
+import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -28,7 +32,7 @@ from app.errors import RobotError, UsageError
 from app.robot.base import Frame
 from app.robot.naoqi import names as nq
 from app.robot.naoqi.interpolator import DEFAULT_MAX_ACCELERATION, JointInterpolator
-from app.robot.naoqi.qi_support import first_line, import_qi
+from app.robot.naoqi.qi_support import first_line, import_qi, listen_problem, listen_reason
 from app.robot.romeo import ACTIVE_JOINTS
 
 MOTION_HZ = 60.0
@@ -37,6 +41,8 @@ CAMERA_HZ = 15.0
 """Camera frames per simulated second (Romeo's eye cameras in the paper's demo)."""
 HAND_TORQUE = 0.5
 """The torque field of the hands' getLimits (N·m; informative)."""
+SCENE_CHANGE_TIMEOUT_S = 1.5
+"""A scene change the simulation thread has not applied within this (wall s) is refused."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -147,10 +153,14 @@ class NaoqiSim:
         qi = import_qi()  # before pinocchio (see app/__init__.py)
         self.config = config
         self.session = qi.Session()
-        try:  # first: a busy port is refused before the simulation is built
-            self.session.listenStandalone(f"tcp://{config.host}:{config.port}")
+        where = f"tcp://{config.host}:{config.port}"
+        problem = listen_problem(config.host, config.port)  # first: refused before the simulation is built
+        if problem is not None:
+            raise UsageError(f"cannot listen on {where}: {problem}")
+        try:
+            self.session.listenStandalone(where)
         except RuntimeError as exc:
-            raise UsageError(f"cannot listen on tcp://{config.host}:{config.port}: {first_line(exc)}") from None
+            raise UsageError(f"cannot listen on {where}: {listen_reason(exc)}") from None
         try:
             self._build()
         except BaseException:
@@ -163,7 +173,7 @@ class NaoqiSim:
 
     def _build(self) -> None:
         """The simulation, the published state and the services."""
-        from app.robot.naoqi.services import SimMotion, SimVideo
+        from app.robot.naoqi.services import SimMotion, SimScene, SimVideo
         from app.robot.sim.backend import SimConfig, SimRobot
 
         config = self.config
@@ -178,12 +188,39 @@ class NaoqiSim:
         self.state = RobotState(q0=q0, limits=limits, max_acceleration=config.max_acceleration, camera_names=cameras,
                                 hand0=nq.HAND_CLOSED if config.preset == "maze" else nq.HAND_OPEN)
         self._stop = threading.Event()
+        self._changes: queue.SimpleQueue = queue.SimpleQueue()  # (change, outcome, done) for the sim thread
         self.error: BaseException | None = None
         for index, camera in cameras.items():  # an image from the start: getImageRemote never waits
             frame = self.sim.image(camera)
             self.state.publish_image(index, frame._replace(index=0))
         self.session.registerService("ALMotion", SimMotion(self.state, one_fraction=config.one_fraction))
         self.session.registerService("ALVideoDevice", SimVideo(self.state))
+        self.session.registerService(nq.SCENE_SERVICE, SimScene(self.on_sim_thread))
+
+    def on_sim_thread(self, change: Callable[[object], object]):
+        """change(sim) run by the simulation thread between two motion cycles; its result, or its
+        exception raised here (ValueError if not applied within `SCENE_CHANGE_TIMEOUT_S`)."""
+        done = threading.Event()
+        outcome: list = []
+        self._changes.put((change, outcome, done))
+        if not done.wait(SCENE_CHANGE_TIMEOUT_S):
+            raise ValueError(f"the simulation did not apply the change within {SCENE_CHANGE_TIMEOUT_S} s")
+        value, error = outcome[0]
+        if error is not None:
+            raise error
+        return value
+
+    def _apply_changes(self) -> None:
+        while True:
+            try:
+                change, outcome, done = self._changes.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                outcome.append((change(self.sim), None))
+            except Exception as exc:  # a refused place: the client gets its reason, the simulation goes on
+                outcome.append((None, ValueError(first_line(exc))))
+            done.set()
 
     # ------------------------------------------------------------------ the simulation thread
     def _render_subscribed(self) -> None:
@@ -199,6 +236,7 @@ class NaoqiSim:
         tick = 0
         try:
             while not self._stop.is_set():
+                self._apply_changes()
                 with self.state.lock:
                     q = np.array([self.state.sensor[n] for n in ACTIVE_JOINTS])
                     v = self.state.interpolator.tick(q, dt)
