@@ -118,6 +118,7 @@ def test_the_grasp_sequences_never_import_the_simulator():
     (["box", "--person-xy", "0.5", "0.0"], "on the table"),
     (["can", "--person-xy", "1.0", "0.8"], "for the box demo"),
     (["box", "--grasp-dir", "/tmp"], "goes with --teach"),
+    (["box", "--feature", "pose"], "--feature is for the can demo"),
     (["jar"], "invalid choice"),
 ])
 def test_bad_options_are_refused_in_one_line(args, message):
@@ -150,3 +151,27 @@ def test_the_registry_builds_the_box_demo_for_a_running_robot():
             loop.close()
     finally:
         sim.shutdown()
+
+
+def _result(**fields):
+    from app.control.grasp_run import GraspRunResult
+
+    base = dict(task="box", grasped=True, delivered=True, put_back=None, final_error_mm=2.0, final_error_deg=0.5,
+                truth_grasp_error_mm=3.0, truth_grasp_error_deg=1.0, time_to_grasp_s=12.0, sim_time_s=30.0,
+                wall_time_s=30.0, loop_hz=15.0, phase="done", failure=None, track_losses=0,
+                min_joint_limit_margin_rad=0.3, arm_path_m=0.2)
+    return GraspRunResult(**{**base, **fields})
+
+
+def test_success_follows_what_the_run_knows():
+    """Without simulator truth (the bridge: grasped None) success is the sequence ending in its final
+    phase without failure; with it, the truth must agree too."""
+    bridge = dict(grasped=None, delivered=None, put_back=None, truth_grasp_error_mm=None, truth_grasp_error_deg=None)
+    assert _result(**bridge).success
+    assert not _result(**bridge, phase="grasp", failure="the grasp phase did not end within 30 s").success
+    assert not _result(**bridge, phase="handover").success
+    assert _result().success
+    assert not _result(grasped=False).success
+    assert not _result(delivered=False).success
+    assert not _result(task="can", delivered=None, put_back=False).success
+    assert _result(task="can", delivered=None, put_back=True).success

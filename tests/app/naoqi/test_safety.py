@@ -280,3 +280,17 @@ def test_cli_errors_are_one_line_with_exit_2():
         result = cli("naoqi-sim", "--port", str(busy.getsockname()[1]))
     lines = [line for line in result.stderr.splitlines() if not line.startswith("pybullet build time")]
     assert result.returncode == 2 and len(lines) == 1 and "cannot listen on" in lines[0], result.stderr
+    assert lines[0].endswith("is in use (another naoqi-sim or NAOqi? --port 0 takes a free one)"), lines
+
+
+@pytest.mark.parametrize("host, reason", [
+    ("999.1.1.1", "999.1.1.1 is not an IP address"),
+    ("nonexistent.invalid", "unknown host 'nonexistent.invalid'"),
+    ("192.0.2.1", "192.0.2.1 is not an address of this machine"),  # TEST-NET-1: never a local address; no traffic
+])
+def test_naoqi_sim_says_why_it_cannot_listen(host, reason):
+    result = subprocess.run([sys.executable, "-m", "app.cli", "naoqi-sim", "--host", host], capture_output=True,
+                            text=True, env=python_env(), cwd=ROOT, timeout=60)
+    lines = [line for line in result.stderr.splitlines() if not line.startswith("pybullet build time")]
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert lines[0].startswith(f"romeo-maze naoqi-sim: error: cannot listen on tcp://{host}:9559: {reason}"), lines
