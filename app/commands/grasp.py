@@ -16,6 +16,7 @@ import argparse
 import json
 import math
 
+from app.commands import seed
 from app.errors import UsageError
 from app.robot.bias import BIAS_PRESETS, MAX_BIAS_SCALE, PRESET_HELP, bias_scale_error
 from app.robot.connect import ROBOT_HELP
@@ -29,8 +30,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="calibration errors of the controller's model (default none): "
                    + "; ".join(f"{n}: {PRESET_HELP.get(n, '')}" for n in BIAS_PRESETS))
     p.add_argument("--bias-scale", type=float, default=1.0, metavar="K", help=f"scale of the bias (0 … {MAX_BIAS_SCALE:g})")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the controller's randomness")
-    p.add_argument("--sim-seed", type=int, default=0, metavar="N", help="seed of the simulation's noise")
+    p.add_argument("--seed", type=seed, default=0, metavar="N", help="seed of the controller's randomness")
+    p.add_argument("--sim-seed", type=seed, default=0, metavar="N", help="seed of the simulation's noise")
     p.add_argument("--object-xy", type=float, nargs=2, metavar=("X", "Y"),
                    help="where the object stands on the table (torso frame, m; default the grasp spot)")
     p.add_argument("--object-yaw", type=float, metavar="RAD", help="its turn about the vertical (rad)")
@@ -51,8 +52,6 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f"--max-time must be in [1, 3600] s, got {args.max_time!r}")
     if (why := bias_scale_error(args.bias_scale)) is not None:
         raise UsageError(f"--bias-scale {why}")
-    if not (0 <= args.seed < 2**31 and 0 <= args.sim_seed < 2**31):
-        raise UsageError("--seed and --sim-seed must be in [0, 2^31)")
     for name in ("object_xy", "person_xy"):
         v = getattr(args, name)
         if v is not None and not all(math.isfinite(c) for c in v):

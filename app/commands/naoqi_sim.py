@@ -12,6 +12,8 @@ import argparse
 import signal
 import sys
 
+from app.commands import seed
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("naoqi-sim", help="serve the simulated Romeo over NAOqi (qi) for the bridge or any NAOqi client")
@@ -20,7 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", choices=("maze", "grasp"), default="maze",
                    help="maze: the tray held in both hands (default); grasp: arms free before the table")
     p.add_argument("--rate", type=float, default=1.0, metavar="K", help="simulated seconds per wall second (default 1)")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the image and encoder noise")
+    p.add_argument("--seed", type=seed, default=0, metavar="N", help="seed of the image and encoder noise")
     p.add_argument("--image-noise", type=float, default=1.0, metavar="STD", help="image noise (grey levels, default 1)")
     p.add_argument("--encoder-noise", type=float, default=0.0002, metavar="RAD", help="encoder noise (rad, default 0.0002)")
     p.add_argument("--max-acceleration", type=float, default=None, metavar="RAD_S2",

@@ -150,6 +150,16 @@ def test_seeds_out_of_range_are_refused_before_any_run(option):
     assert f"argument {option[0]}: must be in [0, 2^31)" in line
 
 
+@pytest.mark.parametrize("command", [["grasp", "box", "--sim-seed", "-3"], ["grasp", "can", "--seed", str(2**31)],
+                                     ["naoqi-sim", "--seed", "-1"]])
+def test_every_command_refuses_a_seed_out_of_range_with_the_same_line(command):
+    proc = subprocess.run([sys.executable, "-m", "app.cli", *command], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"romeo-maze {command[0]}: error: argument {command[-2]}: must be in [0, 2^31), got {command[-1]}"
+        f" (see romeo-maze {command[0]} --help)"]
+
+
 def test_too_many_rooms_say_the_largest_that_fits():
     line = _one_error_line(_solve("--seed", "1", "--rows", "100", "--cols", "100", "--game-only"))
     assert "--rows=100, --cols=100" in line and "the largest that fits is --rows=31, --cols=41" in line
