@@ -34,6 +34,8 @@ class SimServer:
 
     def __init__(self, *args: str, timeout: float = 60.0) -> None:
         self._stderr = tempfile.TemporaryFile(mode="w+")  # never a full pipe blocking the server
+        self.err = ""
+        """The server's stderr, once stopped."""
         self.proc = subprocess.Popen([sys.executable, "-m", "app.cli", "naoqi-sim", "--port", "0", *args],
                                      stdout=subprocess.PIPE, stderr=self._stderr, text=True, env=python_env(),
                                      cwd=ROOT)
@@ -63,6 +65,7 @@ class SimServer:
             self.proc.wait(timeout=10)
 
     def stop(self) -> None:
+        """SIGTERM, then SIGKILL after 10 s; what the server wrote on stderr is kept in `err`."""
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
@@ -70,7 +73,10 @@ class SimServer:
             except subprocess.TimeoutExpired:
                 self.kill()
         self.proc.stdout.close()
-        self._stderr.close()
+        if not self._stderr.closed:
+            self._stderr.seek(0)
+            self.err = self._stderr.read()
+            self._stderr.close()
 
 
 @pytest.fixture(scope="session")

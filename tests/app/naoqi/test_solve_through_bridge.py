@@ -20,7 +20,7 @@ def test_the_default_level_is_solved_through_the_bridge_with_the_paper_bias():
                                 cwd=ROOT, timeout=180)
     finally:
         server.stop()
-    assert server.proc.returncode == 0  # naoqi-sim stops cleanly on SIGTERM
+    assert server.proc.returncode == 0, server.err[-2000:]  # naoqi-sim stops cleanly on SIGTERM
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
     assert out["solved"] and out["phase"] == "done" and out["failure"] is None
