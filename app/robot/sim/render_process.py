@@ -6,8 +6,9 @@ process does. With `SimConfig(async_render=True)` the simulation submits the sta
 of `step_frame`, and the child renders it while the controller works on frame k − 1: the camera
 then has one frame of latency (`latency_frames=1`), as a real camera pipeline does. The image
 depends only on the submitted state, so a seeded run is the same run as with the in-process render
-and `latency_frames=1` (tested): a single run gains the overlap (about 1.3× here), while a sweep,
-whose runs already fill every core, renders in-process and saves the child's start and copies.
+and `latency_frames=1` (tested): a single run gains the overlap (a default-level maze run in
+4.9 s instead of 6.1 s here, for 20 % more CPU time), while a sweep, whose runs already fill
+every core, renders in-process and saves that CPU time.
 
 The child runs `_serve` in a fresh interpreter: states and images go over its stdin and a private
 copy of its stdout, pickled (PyBullet's own prints go to stderr).
