@@ -79,7 +79,9 @@ class SimServer:
             self._stderr.close()
 
 
-@pytest.fixture(scope="session")
+# Module-scoped, not session-scoped: a naoqi-sim simulates at real time whether used or not, and
+# one left running would load the machine under the end-to-end runs of later modules.
+@pytest.fixture(scope="module")
 def maze_server() -> Iterator[SimServer]:
     """naoqi-sim holding the tray, at real time, without image or encoder noise (exact comparisons)."""
     server = SimServer("--preset", "maze", "--image-noise", "0", "--encoder-noise", "0")
@@ -89,7 +91,7 @@ def maze_server() -> Iterator[SimServer]:
         server.stop()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def grasp_server() -> Iterator[SimServer]:
     """naoqi-sim with the arms free (motion tests), at real time."""
     server = SimServer("--preset", "grasp")

@@ -9,15 +9,17 @@ import sys
 from tests.app.naoqi.conftest import ROOT, SimServer, python_env
 
 RATE = 2.0
-"""naoqi-sim's pace (× real time): the default level takes ~16 s of robot time, ~8 s here."""
+"""naoqi-sim's pace (× real time): the default level takes ~20 s of robot time, ~10 s here. The
+controller keeps wall-clock time against it, so on a loaded machine it sees fewer frames per
+robot second and needs more robot time: --max-time leaves room for that."""
 
 
 def test_the_default_level_is_solved_through_the_bridge_with_the_paper_bias():
     server = SimServer("--preset", "maze", "--rate", str(RATE))
     try:
         result = subprocess.run([sys.executable, "-m", "app.cli", "solve", "--robot", server.url, "--bias", "paper",
-                                 "--json", "--max-time", "90"], capture_output=True, text=True, env=python_env(),
-                                cwd=ROOT, timeout=180)
+                                 "--json", "--max-time", "150"], capture_output=True, text=True, env=python_env(),
+                                cwd=ROOT, timeout=240)
     finally:
         server.stop()
     assert server.proc.returncode == 0, server.err[-2000:]  # naoqi-sim stops cleanly on SIGTERM
