@@ -79,5 +79,28 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The `romeo-maze` console script: `main()`, then the exit.
+
+    A process that opened a qi session (naoqi-sim, a bridge client) leaves by `os._exit` once
+    Python's own exit handlers have run and stdout and stderr are flushed: libqi's C++ teardown at
+    interpreter exit can abort it with SIGABRT though everything was closed (see
+    `app.robot.naoqi.qi_support.sessions_opened`).
+    """
+    status = main()
+    qi_support = sys.modules.get("app.robot.naoqi.qi_support")
+    if qi_support is not None and qi_support.sessions_opened():
+        import atexit
+
+        atexit._run_exitfuncs()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -15,7 +15,7 @@ from __future__ import annotations
 import threading
 
 from app.errors import RobotError
-from app.robot.naoqi.qi_support import connect_reason, first_line, import_qi
+from app.robot.naoqi.qi_support import connect_reason, first_line, import_qi, new_session
 
 
 class NaoqiLink:
@@ -29,7 +29,7 @@ class NaoqiLink:
         self.lost: str | None = None
         """Why the link is lost (None while it is up)."""
         self.closed = False
-        self._session = qi.Session()
+        self._session = new_session(qi)
         self._connect(max(connect_timeout_s, call_timeout_s))
         self._watch = self._session.disconnected.connect(self._on_disconnected)
 

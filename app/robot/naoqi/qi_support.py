@@ -2,8 +2,9 @@
 
 `qi` (libqi-python) is an optional extra (``pip install -e ".[naoqi]"``); `import_qi()` gives it or
 a `UsageError` saying how to install it. Its traps, handled here once: it logs to stdout (the level
-is set to errors only), and a remote exception arrives as ``RuntimeError("ValueError: …\\n\\nAt: …")``
-(`first_line` keeps the message).
+is set to errors only), a remote exception arrives as ``RuntimeError("ValueError: …\\n\\nAt: …")``
+(`first_line` keeps the message), and a process that opened a session may abort in libqi's exit
+(`new_session`, `sessions_opened`).
 
 >>> parse_url("tcp://127.0.0.1:9559")
 ('127.0.0.1', 9559)
@@ -38,6 +39,24 @@ def import_qi():
                          "pip install -e \".[naoqi]\"") from None
     qi.logging.setLevel(qi.logging.ERROR)  # qi logs warnings to stdout otherwise
     return qi
+
+
+_sessions_opened = False
+
+
+def new_session(qi):
+    """A new `qi.Session()`; from then on `sessions_opened()` is True (see `app.cli.entry`)."""
+    global _sessions_opened
+    _sessions_opened = True
+    return qi.Session()
+
+
+def sessions_opened() -> bool:
+    """Whether this process has opened a qi session: its exit must then skip libqi's C++ teardown,
+    which can abort the process ("terminate called without an active exception", SIGABRT) when one
+    of its threads is still joinable: 5 of 54 naoqi-sim stops (three at a time) aborted so after a
+    clean close, none of 42 once `app.cli.entry` skips that teardown."""
+    return _sessions_opened
 
 
 def parse_url(url: str) -> tuple[str, int]:

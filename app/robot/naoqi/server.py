@@ -32,7 +32,7 @@ from app.errors import RobotError, UsageError
 from app.robot.base import Frame
 from app.robot.naoqi import names as nq
 from app.robot.naoqi.interpolator import DEFAULT_MAX_ACCELERATION, JointInterpolator
-from app.robot.naoqi.qi_support import first_line, import_qi, listen_problem, listen_reason
+from app.robot.naoqi.qi_support import first_line, import_qi, listen_problem, listen_reason, new_session
 from app.robot.romeo import ACTIVE_JOINTS
 
 MOTION_HZ = 60.0
@@ -152,7 +152,7 @@ class NaoqiSim:
     def __init__(self, config: NaoqiSimConfig) -> None:
         qi = import_qi()  # before pinocchio (see app/__init__.py)
         self.config = config
-        self.session = qi.Session()
+        self.session = new_session(qi)
         where = f"tcp://{config.host}:{config.port}"
         problem = listen_problem(config.host, config.port)  # first: refused before the simulation is built
         if problem is not None:

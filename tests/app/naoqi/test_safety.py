@@ -165,6 +165,9 @@ def test_ctrl_c_then_a_killed_server_end_the_solve_with_one_line():
             err = finish(solve)
         assert rc == 130 and error_lines(err) == ["romeo-maze solve: interrupted"], err
         assert SUBSCRIBER_NAME not in monitor.video.getSubscribers()
+        # the stop holds each joint at the position measured then (NAOqi interpolates there, HOLD_FRACTION):
+        # the arms settle within a few tenths of a second after the exit, which is at once
+        time.sleep(0.5)
         q1 = np.array(monitor.angles(ACTIVE_JOINTS))
         time.sleep(0.3)
         np.testing.assert_allclose(np.array(monitor.angles(ACTIVE_JOINTS)), q1, atol=2e-3)  # at rest
