@@ -250,8 +250,15 @@ class GraspPerception:
     def update_face(self, image: np.ndarray, stamp: float) -> Detection:
         return self.face.update(image, self.intrinsics, stamp)
 
+    def hold(self, cMo: pin.SE3, hidden_above: float | None) -> None:
+        """The object just grasped: track it from cMo (where the hand holding it says it is) with
+        its part above z_o = `hidden_above` (m; None: none) left out, as the hand covers it."""
+        self.model.hidden_above = hidden_above
+        self.model.track_from(cMo)
+
     def reset(self) -> None:
         self.model.reset()
+        self.model.hidden_above = None
         self.hand.reset()
 
 
@@ -414,6 +421,8 @@ class _Track:
     lift_frames: int = 0
     """Frames of the lift and its check without a track of the object (a fresh detection every
     `REDETECT_EVERY`)."""
+    lift_held: bool = False
+    """The lift's track of the object was started from where the closed hand holds it."""
     moved_cMo: list = field(default_factory=list)
     """The consecutive fresh detections that saw the object moved from the held pose (pin.SE3 each)."""
     tMh_open: pin.SE3 | None = None
@@ -659,11 +668,12 @@ class GraspSequence:
         """As the open-loop approach starts, the learned grasp's symmetry turn (a box's quarter turns,
         a cylinder's any) of the largest joint-limit margin where the eye finds the object, tMo, on
         the believed model (`app.control.reach.best_turn`: grasp, approach and lift reached); the
-        grasp is kept when no turn is reached there (the closed loop may still get it)."""
+        grasp is kept when no turn is reached there (the closed loop may still get it). A turn off
+        square within the grip's tolerance is chosen before the run only (`choose_grasp`)."""
         from app.control.reach import best_turn
 
         choice = best_turn(self.believed.ik, self.believed.wMh, self.spec, self._approach_tMo(tMo), self.grasp,
-                           lift_m=self.config.lift_m)
+                           lift_m=self.config.lift_m, off_square=False)
         if choice is not None and choice.turn != 0.0:
             self.grasp = choice.grasp
             self.grasp_turn = (self.grasp_turn + choice.turn) % (2 * math.pi)
@@ -856,6 +866,13 @@ class GraspSequence:
                 progress, over, left = 1.0, True, 0.0
             blob = perceived.get("blob")
             seen = hand is not None and hand.found
+            if seen and not self._track.lift_held and not self.perception.tracking_object:
+                # at the lift's start the object is where the closed hand holds it (eq. 13 at closing),
+                # whether it comes up or not: tracked from there, the part the hand covers left out, it
+                # is followed up with the hand or left on the table (a detection from scratch of a box
+                # held from the top near the eye found none: its top covered, its sides seen steeply)
+                self.perception.hold(hand.cMo * self.grip.hMo, self._covered_above())
+                self._track.lift_held = True
             if seen and self._check.hand_consistent(hand.cMo, kin.cMw(self.side) * self.believed.wMh):
                 # the object's pose, and its colour blob, against the hand's
                 if obj is not None and obj.found:
@@ -887,6 +904,11 @@ class GraspSequence:
                 self.grip = Grip()
                 self.enter("init", t, f"attempt {self._check.attempts}: detecting the {self.spec.name} again")
         return arm, gaze, hands, snap
+
+    def _covered_above(self) -> float | None:
+        """z_o (m) above which the hand holding the object covers it from the eye: its upper half for
+        a grasp from above its middle (the hand target above z_o = 0), None for one from its side."""
+        return 0.0 if float(self.grasp.oMh.translation[2]) > 0.0 else None
 
     def _missed(self, t: float, verdict: str) -> None:
         """The lift's check says the hand does not hold the object: try again, or fail."""

@@ -12,9 +12,13 @@ the height lifted. The check compares hMo(t) with the grasp at closing (`Grip.hM
 
     s(t) = ‖hMo(t).t − hMo(close).t‖   (m)                          (`pose_shift`)
 
-A hand holding the object from the top hides most of it from the model tracker; then the object's
-colour blob stands in for it: its centroid (u, v) against where the held object's centre would be,
-X = cMh(t)·hMo(close).t, projected, the gap b(t) = ((u, v) − π(X))·Z_X / p_x taken at X's depth.
+The object's pose during the lift comes from its model tracker, started at the lift's first frame
+where the closed hand holds it, cMh·hMo(close) (`GraspPerception.hold`: both hypotheses, held or
+left behind, start there), the part a grip from the top covers (the upper half) left out of its
+template; a detection from scratch replaces a lost track every few frames. A hand holding the
+object from the top may still hide too much of it; then the object's colour blob stands in for
+it: its centroid (u, v) against where the held object's centre would be, X = cMh(t)·hMo(close).t,
+projected, the gap b(t) = ((u, v) − π(X))·Z_X / p_x taken at X's depth.
 The blob's visible part is not its centre (the hand covers some), so the gap is compared with the
 gap b(t₀) of the first frame early in the lift (by `START_UNTIL`, the hand risen p₀ of the lift),
 and a miss gives the rise since then as the eye sees it, (p − p₀)·ℓ⊥ (ℓ⊥: the lift's displacement

@@ -50,6 +50,11 @@ LOOK_UP_HEAD_PITCH = -0.1
 """HeadPitch of the raised head while searching for a face (rad)."""
 DELIVER_SPEED = 0.08
 """Speed of the straight-line hand-over move (m/s)."""
+HANDOVER_ABOVE_REST = 0.06
+"""A face is a person's only if the hand-over point it gives is at least this far above where the
+object stood on the table (m, believed kinematics): a person takes it above the table, never in it.
+(Seen: OpenCV's face detector fired on the table's objects near the box's spot, a "face" 0.2 m above
+the table top, and the arm carried the box to 0.11 m *below* it and let it go there, reported done.)"""
 FACE_GAIN = AdaptiveGain(lambda_0=1.2, lambda_inf=0.5, slope_0=10.0)
 """The gaze IBVS gain on the face (λ0, λ∞, λ'0): the person stands still, the head may be brisk."""
 
@@ -93,6 +98,8 @@ class HandOverSequence(GraspSequence):
         snap: dict = {}
         face = perceived.get("face")
         K = self.perception.intrinsics
+        if face is not None and face.found and not self._a_persons(face, kin):
+            face = None  # no standing person's face: not looked at, not handed to
         if self.phase == "search_face":
             if face is not None and face.found:
                 self.enter("track_face", t, "a face: looking at it")
@@ -140,6 +147,14 @@ class HandOverSequence(GraspSequence):
             arm, hands = self.let_go_step(t, kin, np.array([-0.10, -0.05, -0.02]),
                                           f"done: the {self.spec.name} handed over", "drawing the arm back")
         return arm, gaze, hands, snap
+
+    def _a_persons(self, face, kin: Kinematics) -> bool:
+        """Whether a detected face can be a person's: its hand-over point `HANDOVER_ABOVE_REST` or more
+        above where the object stood (the held object's centre at closing, believed kinematics, eq. 13)."""
+        assert self.grip.tMh is not None and self.grip.hMo is not None
+        rest_z = float((self.grip.tMh * self.grip.hMo).translation[2])
+        handover = self._handover_point(kin.tMc.act(face_point_c(face, self.perception.intrinsics)))
+        return float(handover[2]) >= rest_z + HANDOVER_ABOVE_REST
 
     @staticmethod
     def _handover_point(face_t: np.ndarray) -> np.ndarray:

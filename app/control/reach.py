@@ -2,9 +2,10 @@
 
 Before a grasp runs, the controller asks its own (possibly wrong) kinematic model whether, and how
 well, each hand can take the object where it stands (the place a user or a set-up gives): for each
-of the object's learned grasps oMh* (`app.objects.learned`), turned by each of the object's
-symmetries about its axis z_o (`grasp_turns`: a square box's quarter turns, a cylinder's any turn),
-the hand target h must reach, with the arm's joints `LIMIT_MARGIN` inside their limits,
+of the object's learned grasps oMh* (`app.objects.learned`), turned by each turn about its axis z_o
+that still holds it (`grasp_turns`: a square box's quarter turns, each give or take its record's
+`turn_tolerance_deg`, a cylinder's any turn), the hand target h must reach, with the arm's joints
+`LIMIT_MARGIN` inside their limits,
 
     tMh* = tMo · Rz(φ) · oMh*                  the grasp
     tMh_a = tMo · Tz(APPROACH_ABOVE) · Rz(φ) · oMh*    where the open-loop approach ends
@@ -21,8 +22,16 @@ takes the can's frame upright, unturned: the hand's heading in t is the taught o
 Kinematics only: collisions, the eye's view and the true robot are not in it. The map of the
 table's cells (`reach_map`) is what `romeo-maze reach` computes and draws (`app.sweep.workspace`).
 The hand and the grasp are chosen before the run from where the object is said to stand (the
-place asked, else its rest place); the sequence chooses the symmetry turn again (`best_turn`)
-where the eye finds the object, as its open-loop approach starts.
+place asked, else its rest place); the sequence chooses the symmetry turn again (`best_turn`,
+among the symmetries only) where the eye finds the object, as its open-loop approach starts.
+
+A box's turns within its tolerance matter where Romeo's wrist is short: WristYaw spans ±25°, and
+a face-square grip that needs it 0.05 rad from its limit ends the PBVS in the joint-limit
+avoidance's band, where the two fight (a limit cycle of ±0.8 rad/s at 5-7 mm, short of the box's
+3 mm); 10° off square keeps it 0.25 rad clear. They are taken only where no square grip reaches
+with `SQUARE_MARGIN`, and only before the run: a turned grip can meet the box's top edges, and a
+biased eye that sees the box elsewhere (Fig. 8's, 3.5 cm off at the rest place) can find no square
+grip there that reaches on the believed model while the one chosen before the run still grasps it.
 
 >>> from app.objects import object_spec
 >>> from app.robot.belief import Belief
@@ -56,6 +65,14 @@ LIMIT_MARGIN = 0.05
 """The IK keeps every arm joint this far inside its limits (rad): a reached pose has at least this margin."""
 CYLINDER_TURN_STEP = math.radians(15.0)
 """A cylinder's grasp turns about its axis are tried every this much (rad)."""
+TURN_TOLERANCE_STEP = math.radians(5.0)
+"""A box's grasp turns within its `turn_tolerance_deg` of a symmetry are tried every this much (rad)."""
+SQUARE_MARGIN = 0.08
+"""A grip square to a box's faces (a symmetry of the learned grasp) is kept when it reaches with at
+least this margin (rad), and only otherwise one turned within the tolerance: square, the fingers
+close beside the faces; turned 10°, they can meet the top's edges (seen: the box at its rest place,
+--bias fig8, the hand held 5.5 mm above its grasp for 30 s). Below it a joint stands within the
+joint-limit avoidance's band of the shortest joint (WristYaw's: ρ = 0.1 of 0.87 rad)."""
 IK_ITERATIONS = 150
 """Most damped-least-squares steps of one solve."""
 STALL_ITERATIONS = 15
@@ -77,7 +94,7 @@ class GraspChoice:
     grasp: LearnedGrasp
     """The learned grasp, its oMh* turned by `turn` (what the sequence servoes to)."""
     turn: float
-    """The symmetry turn φ about z_o applied to the learned oMh* (rad)."""
+    """The turn φ about z_o (a symmetry, give or take the tolerance) applied to the learned oMh* (rad)."""
     margin_rad: float
     """Least distance of an arm joint from its limits over grasp, approach and lift (rad, believed model)."""
 
@@ -141,12 +158,22 @@ def _ik(belief: Belief, side: Side) -> ArmIK:
 
 
 def grasp_turns(spec: ObjectSpec) -> tuple[float, ...]:
-    """The turns φ about z_o (rad) that leave the object as the grasp sees it: a cylinder's every
-    `CYLINDER_TURN_STEP`, a box with a square section's quarter turns, any other box's half turn."""
+    """The turns φ about z_o (rad) a learned grasp may take and still hold the object: a cylinder's every
+    `CYLINDER_TURN_STEP`; for a box, the symmetries that leave it as the grasp sees it (a square
+    section's quarter turns, any other's half turn), each also offset by every `TURN_TOLERANCE_STEP`
+    within its record's `turn_tolerance_deg` (nearest the symmetry first: the unturned grasp wins a tie).
+
+    >>> from app.objects import object_spec
+    >>> [round(math.degrees(t)) for t in grasp_turns(object_spec("box"))[:5]]
+    [0, -5, 5, -10, 10]
+    """
     if spec.shape == "cylinder":
         return tuple(k * CYLINDER_TURN_STEP for k in range(round(2 * math.pi / CYLINDER_TURN_STEP)))
-    square = math.isclose(spec.size[0], spec.size[1], rel_tol=1e-6)
-    return tuple(k * math.pi / 2 for k in range(4)) if square else (0.0, math.pi)
+    step = _symmetry_step(spec)
+    symmetries = tuple(k * step for k in range(round(2 * math.pi / step)))
+    steps = int(math.floor(math.radians(spec.turn_tolerance_deg) / TURN_TOLERANCE_STEP + 1e-9))
+    offsets = (0.0, *(sign * k * TURN_TOLERANCE_STEP for k in range(1, steps + 1) for sign in (-1.0, 1.0)))
+    return tuple(turn + offset for turn in symmetries for offset in offsets)
 
 
 def aimed_tMo(spec: ObjectSpec, place: Place, table_z: float) -> pin.SE3:
@@ -185,16 +212,37 @@ def turned(grasp: LearnedGrasp, turn: float) -> LearnedGrasp:
 
 
 def best_turn(ik: ArmIK, wMh: pin.SE3, spec: ObjectSpec, tMo: pin.SE3, grasp: LearnedGrasp, *,
-              lift_m: float = 0.12) -> GraspChoice | None:
-    """Of `grasp` turned by each of the object's symmetries (`grasp_turns`), the reachable one of the
-    largest margin for the object at tMo (`candidate_margin`), None when none is reached."""
+              lift_m: float = 0.12, off_square: bool = True) -> GraspChoice | None:
+    """Of `grasp` turned by each turn that holds the object (`grasp_turns`), the reachable one of the
+    largest margin for the object at tMo (`candidate_margin`), None when none is reached — a turn
+    off the object's symmetries only when none of those reaches it with `SQUARE_MARGIN`, and never
+    with `off_square` False (the sequence's second look, `GraspSequence._aim`)."""
     best = None
-    for turn in grasp_turns(spec):
-        g = turned(grasp, turn)
-        margin = candidate_margin(ik, wMh, tMo, g.oMh, lift_m=lift_m)
-        if margin is not None and (best is None or margin > best.margin_rad):
-            best = GraspChoice(hand=ik.side, grasp=g, turn=turn, margin_rad=margin)
+    turns = grasp_turns(spec)
+    square = [t for t in turns if _is_symmetry(spec, t)]
+    for group in (square, [t for t in turns if not _is_symmetry(spec, t)] if off_square else []):
+        if best is not None and best.margin_rad >= SQUARE_MARGIN:
+            break
+        for turn in group:
+            g = turned(grasp, turn)
+            margin = candidate_margin(ik, wMh, tMo, g.oMh, lift_m=lift_m)
+            if margin is not None and (best is None or margin > best.margin_rad):
+                best = GraspChoice(hand=ik.side, grasp=g, turn=turn, margin_rad=margin)
     return best
+
+
+def _symmetry_step(spec: ObjectSpec) -> float:
+    """A box's symmetry about z_o (rad): a quarter turn for a square section, else a half turn."""
+    return math.pi / 2 if math.isclose(spec.size[0], spec.size[1], rel_tol=1e-6) else math.pi
+
+
+def _is_symmetry(spec: ObjectSpec, turn: float) -> bool:
+    """Whether `turn` is one of the object's symmetries (a cylinder's every turn is), not a turn
+    within the grip's tolerance off one."""
+    if spec.shape == "cylinder":
+        return True
+    step = _symmetry_step(spec)
+    return abs(turn - step * round(turn / step)) < 1e-9
 
 
 def candidates(spec: ObjectSpec, place: Place, hand: str, belief: Belief, *, table_z: float,
@@ -315,8 +363,9 @@ class ReachMap:
 def reach_map(spec: ObjectSpec, hand: Side, belief: Belief, *, xs, ys, yaws, table_z: float,
               lift_m: float = 0.12) -> ReachMap:
     """The margin of the best of the hand's learned grasps and turns over a grid of places (module
-    docstring; every cell's candidates as `candidates` finds them). A candidate depends on the
-    object's yaw plus its turn only (a cylinder's on its turn only): each such sum is solved once."""
+    docstring; every cell's candidates as `candidates` finds them, a turn off square only where no
+    square one has `SQUARE_MARGIN`). A candidate depends on the object's yaw plus its turn only (a
+    cylinder's on its turn only): each such sum is solved once."""
     xs, ys, yaws = (np.asarray(v, dtype=float) for v in (xs, ys, yaws))
     refs = [g for g in spec.grasps if g.hand == hand]
     ik = _ik(belief, hand)
@@ -329,12 +378,20 @@ def reach_map(spec: ObjectSpec, hand: Side, belief: Belief, *, xs, ys, yaws, tab
                 for iw, yaw in enumerate(yaws):
                     tMo = aimed_tMo(spec, Place((float(x), float(y)), float(yaw)), table_z)
                     heading = 0.0 if spec.shape == "cylinder" else float(yaw)
-                    for turn in grasp_turns(spec):
-                        key = round((heading + turn) % (2 * math.pi), 6)
-                        if key not in solved:
-                            solved[key] = candidate_margin(ik, belief.wMh[hand], tMo, turned(learned, turn).oMh,
-                                                           lift_m=lift_m)
-                        m = solved[key]
-                        if m is not None and not m <= out[iw, ix, iy]:
-                            out[iw, ix, iy] = m
+                    best = math.nan  # as `best_turn` chooses: off square only where square has too little margin
+                    for square in (True, False):
+                        if best >= SQUARE_MARGIN:
+                            break
+                        for turn in grasp_turns(spec):
+                            if _is_symmetry(spec, turn) != square:
+                                continue
+                            key = round((heading + turn) % (2 * math.pi), 6)
+                            if key not in solved:
+                                solved[key] = candidate_margin(ik, belief.wMh[hand], tMo, turned(learned, turn).oMh,
+                                                               lift_m=lift_m)
+                            m = solved[key]
+                            if m is not None and not m <= best:
+                                best = m
+                    if not best <= out[iw, ix, iy]:
+                        out[iw, ix, iy] = best
     return ReachMap(object=spec.name, hand=hand, table_z=table_z, xs=xs, ys=ys, yaws=yaws, margin_rad=out)

@@ -22,6 +22,7 @@ any object from it (`app.robot.sim`), the grasp sequences perceive and servo it
     feature = "pose"                   # the hand's task: "pose" or "cylinder"
     tolerance_mm = 3.0                 # converged when ‖t‖ < tolerance_mm and θ < tolerance_deg
     tolerance_deg = 3.0
+    turn_tolerance_deg = 10.0          # a box held turned this far about z_o from a learned grasp still holds
     [[grasp.learned]]                  # one per hand and grasp; `file` under assets/grasps, or an inline [oMh]
     hand = "left"
     name = "top"
@@ -122,6 +123,10 @@ class ObjectSpec:
     """The grasp PBVS converges when ‖t‖ is below this (m) …"""
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     """… and θ below this (deg)."""
+    turn_tolerance_deg: float = 0.0
+    """How far a box's hand may be turned about z_o from a learned grasp (or a symmetry of it) and
+    still close on two faces (deg; below 45): the reach tries the turns within it
+    (`app.control.reach.grasp_turns`); 0: the symmetries only. A cylinder's grasp takes any turn."""
     grasps: tuple[GraspRef, ...] = ()
     """Its learned grasps, per hand and name (`app.objects.learned`)."""
     rest: Place
@@ -143,6 +148,8 @@ class ObjectSpec:
         for what, v in (("mass", self.mass), ("tolerance_m", self.tolerance_m), ("tolerance_deg", self.tolerance_deg)):
             if not (math.isfinite(v) and v > 0):
                 raise UsageError(f"object {self.name!r}: {what} must be a finite number > 0, got {v!r}")
+        if not (math.isfinite(self.turn_tolerance_deg) and 0.0 <= self.turn_tolerance_deg < 45.0):
+            raise UsageError(f"object {self.name!r}: turn_tolerance_deg must be in [0, 45), got {self.turn_tolerance_deg!r}")
         needed = BOX_FACES if self.shape == "box" else ("label",)
         missing = [k for k in needed if k not in self.textures]
         if missing:
@@ -242,6 +249,7 @@ def parse_object(data: Mapping[str, Any], name: str, *, source: Path | None = No
             tracker_size=tracker_size, feature=grasp.get("feature", "pose"),
             tolerance_m=float(grasp.get("tolerance_mm", DEFAULT_TOLERANCE_MM)) / 1000.0,
             tolerance_deg=float(grasp.get("tolerance_deg", DEFAULT_TOLERANCE_DEG)),
+            turn_tolerance_deg=float(grasp.get("turn_tolerance_deg", 0.0)),
             grasps=tuple(refs), rest=rest,
             parked=None if "parked" not in place else _place(place["parked"], f"{where} place.parked", rest.yaw),
             stowed=None if "stowed" not in place else _place(place["stowed"], f"{where} place.stowed"),

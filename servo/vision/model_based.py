@@ -108,6 +108,10 @@ class ModelTracker:
         self.min_quality = min_quality
         self.min_detect_quality = min_detect_quality
         self.n_track = n_track
+        self.hidden_above: float | None = None
+        """z_o (m) above which the model is taken as hidden (a hand holding it from the top covers
+        that part: its template pixels, and so the corners followed and the quality's count, leave
+        it out); None: all of it is seen."""
         ref_sift = cv2.SIFT_create(nfeatures=400, contrastThreshold=0.02)
         pts, descs = [], []
         for s in surfaces:
@@ -168,6 +172,11 @@ class ModelTracker:
     def reset(self) -> None:
         """Forget the track."""
         self._cMo = None
+
+    def track_from(self, cMo: pin.SE3) -> None:
+        """Track from cMo on the next `update` (a pose known otherwise: the object where a hand that
+        just closed on it says it is), instead of detecting it from scratch."""
+        self._cMo = cMo
 
     def update(self, image: np.ndarray, intrinsics: CameraIntrinsics, stamp: float = 0.0) -> Detection:
         """The object in `image` (H, W, 3) BGR or (H, W) gray uint8."""
@@ -320,6 +329,8 @@ class ModelTracker:
             Xmap[ok] = Xo[ok]
             zbuf = np.where(ok, t, zbuf)
         valid = np.isfinite(zbuf)
+        if self.hidden_above is not None:
+            valid &= Xmap[..., 2] <= self.hidden_above
         if valid.sum() < 100:
             return None
         roi = gray[y0:y1, x0:x1]

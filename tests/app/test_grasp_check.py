@@ -178,3 +178,53 @@ def test_a_box_held_from_the_top_at_the_far_corner_is_seen_held_at_the_first_lif
     verdict, held, z = verdicts[0]
     assert verdict == "held" and r.attempts == 1, (verdicts, r)
     assert held == "box" and z - (scene.TABLE_TOP_Z + BOX.height / 2) >= RAISED_M, verdicts  # in truth
+
+
+NEAR = dict(object_xy=(0.36, 0.0), object_yaw=1.0472, hand="left", bias="fig8")
+"""The box near the eye, turned 60°: held from the top, its top covered and its sides seen steeply."""
+
+
+def _first_verdict(sim, snap, verdicts: list) -> bool:
+    if snap.lift.verdict is not None:
+        truth = sim.truth()
+        verdicts.append((snap.lift.verdict, truth.held()["left"], float(truth.tMo("box").translation[2])))
+        return True
+    return False
+
+
+@pytest.mark.long(30)
+def test_a_box_held_from_the_top_near_the_eye_is_tracked_up_from_the_hand_and_seen_held():
+    """At (0.36, 0), turned 60°, under Fig. 8's bias, a detection from scratch never found the held
+    box (its top under the hand, its sides seen from above: no keypoint pose, no blob of its blue
+    top): "unseen" three times, the box held and raised each time. Tracked from where the closed
+    hand holds it, its lower half only, it is followed up with the hand: held at the first lift, as
+    the truth says. The run stops at the verdict."""
+    verdicts: list = []
+    r = run_grasp(GraspRunConfig(task="box", max_time_s=45, **NEAR),
+                  on_frame=lambda loop, result, sim: _first_verdict(sim, result.snapshot, verdicts))
+    assert verdicts, r
+    verdict, held, z = verdicts[0]
+    assert verdict == "held" and r.attempts == 1, (verdicts, r)
+    assert held == "box" and z - (scene.TABLE_TOP_Z + BOX.height / 2) >= RAISED_M, verdicts  # in truth
+
+
+@pytest.mark.long(30)
+def test_a_box_left_on_the_table_near_the_eye_is_not_dragged_up_by_the_hand():
+    """The same place, the box slid 3 cm as the hand closes: the hand closes on nothing (truth) just
+    beside it, and the lift's track, started where the hand would hold it, must not follow the
+    hand up: the first verdict is not "held"."""
+    verdicts: list = []
+    slid: list = []
+
+    def on_frame(loop, result, sim):
+        if result.phase == "close" and not slid:
+            tMo = sim.truth().tMo("box")
+            sim.scene().place_object("box", (tMo.translation[0], tMo.translation[1] + 0.03))
+            slid.append(True)
+        return _first_verdict(sim, result.snapshot, verdicts)
+
+    r = run_grasp(GraspRunConfig(task="box", max_time_s=45, **NEAR), on_frame=on_frame)
+    assert slid and verdicts, r
+    verdict, held, _ = verdicts[0]
+    assert held is None, verdicts  # the hand holds nothing (truth)
+    assert verdict != "held", (verdicts, r)

@@ -50,7 +50,10 @@ def test_the_chosen_grasp_is_reached_on_the_believed_model_by_its_own_forward_ki
     assert np.linalg.norm((tMh.inverse() * tMh_d).translation) < REACH_TOLERANCE_M
     assert min(np.min(q - ik.lo), np.min(ik.hi - q)) >= LIMIT_MARGIN - 1e-9
     # the box turned a quarter from where the grasp was taught: the grasp turned back by its symmetry
-    assert len(grasp_turns(spec)) == 4 and c.turn in grasp_turns(spec) and c.turn != 0.0
+    # (the quarter turns, each give or take its 10° every 5°)
+    assert len(grasp_turns(spec)) == 4 * 5 and c.turn in grasp_turns(spec)
+    quarter = round(c.turn / (math.pi / 2))
+    assert quarter % 4 != 0 and abs(c.turn - quarter * math.pi / 2) <= math.radians(spec.turn_tolerance_deg) + 1e-9
 
 
 def test_the_map_of_the_table_says_what_choose_grasp_says_and_nothing_past_half_a_metre():
@@ -95,6 +98,6 @@ def test_a_box_turned_a_quarter_is_reached_by_the_grasp_turned_back():
     grasp = load_grasp(spec, "left")
     a = best_turn(_ik(belief, "left"), belief.wMh["left"], spec, at_rest, grasp)
     b = best_turn(_ik(belief, "left"), belief.wMh["left"], spec, quarter, grasp)
-    assert a.turn == 0.0 and math.isclose(b.turn, 3 * math.pi / 2)
+    assert a.turn == 0.0 and math.isclose(b.turn, 3 * math.pi / 2)  # square grips, kept (`SQUARE_MARGIN`)
     assert abs(a.margin_rad - b.margin_rad) < 0.01
     assert (quarter * b.grasp.oMh).isApprox(at_rest * a.grasp.oMh, 1e-9)

@@ -86,3 +86,45 @@ def test_box_tracker_needs_all_six_faces():
 
     with pytest.raises(ServoError, match="missing"):
         ModelTracker.box({"front": texture("box_front.png")})
+
+
+def _covered(image: np.ndarray, cMo: pin.SE3, extent_o: np.ndarray) -> np.ndarray:
+    """The view with the object's upper half (z_o > 0) and a margin painted over in flat white: a hand
+    holding it from the top."""
+    import cv2
+
+    from servo.vision.pose import project
+
+    top = extent_o[extent_o[:, 2] > 0]
+    middle = top * np.array([1.0, 1.0, 0.0])
+    uv = project(cMo, np.vstack([top, middle]), EYE)
+    out = image.copy()
+    cv2.fillConvexPoly(out, cv2.convexHull(np.round(uv).astype(np.int32)), (235, 235, 235))
+    return out
+
+
+def test_a_box_held_from_the_top_is_tracked_from_a_known_pose_with_its_covered_half_left_out(box):
+    """Its upper half under a white "hand", the box rises 1 cm a frame: tracked from where it starts
+    (`track_from`) with that half left out of the template (`hidden_above = 0`), it is followed within
+    3 mm all the way up; a track started 6 cm off (the box not where the hand is) is lost at once."""
+    tracker, prims = box
+    rng = np.random.default_rng(23)
+    cMo0 = object_view(0.32, 45, 0.6)
+    up_c = cMo0.rotation[:, 2]
+    try:
+        tracker.reset()
+        tracker.hidden_above = 0.0
+        tracker.track_from(cMo0)
+        for k in range(8):
+            cMo = pin.SE3(cMo0.rotation, cMo0.translation + 0.01 * k * up_c)
+            image = _covered(render_view([(cMo, p) for p in prims], rng), cMo, tracker.extent_o)
+            det = tracker.update(image, EYE)
+            assert det.found and det.status == "tracked", k
+            assert pose_error(det.cMo, cMo)[0] < 0.003, (k, pose_error(det.cMo, cMo))
+        tracker.track_from(pin.SE3(cMo0.rotation, cMo0.translation + 0.06 * up_c))
+        image = _covered(render_view([(cMo0, p) for p in prims], rng), cMo0, tracker.extent_o)
+        det = tracker.update(image, EYE)
+        assert not det.found or pose_error(det.cMo, cMo0)[0] < 0.003  # lost, or it found the box where it is
+    finally:
+        tracker.hidden_above = None
+        tracker.reset()
