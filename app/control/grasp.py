@@ -97,6 +97,13 @@ OPEN_LOOP_TOLERANCE_M = 0.001
 believed model it can be exact (what it misses is the model's error)."""
 HAND_WINDOW_PX = 120
 """Side of the window the hand target is searched in, around its predicted place (pixels)."""
+HAND_PRIOR_MAX_M = 0.12
+"""The believed kinematics' error at the hand target's last sighting corrects the next prediction
+only when within this (m) … (under Fig. 8's bias the measured target is ≈ 7 cm, 2-3° from the
+believed one: 3 cm on each axis of the eye's extrinsics, and the focal lengths 12 % long scale its
+depth); a pose farther off, a look-alike the search of the whole image may find, is not carried on."""
+HAND_PRIOR_MAX_DEG = 20.0
+"""… and this (deg)."""
 APPROACH_ABOVE = 0.08
 """The open-loop approach ends this far above the grasp, along the object's axis (m): above the
 believed kinematics' error (Fig. 8's extrinsic error puts the believed object 5-7 cm off), so that
@@ -209,6 +216,9 @@ class GraspPerception:
         self.hand = (FourBlobTracker(hand_target("blobs", side)) if target_kind == "blobs"
                      else ArucoTracker(hand_target("aruco", side)))
         self.face = FaceDetector()
+        self._hMh_seen: pin.SE3 | None = None
+        """The hand target as last seen, in the frame where the believed kinematics put it: their
+        error there (the eye's extrinsics, the arm's model), which changes slowly (`update_hand`)."""
 
     def update_colour(self, image: np.ndarray, stamp: float) -> Detection:
         return self.colour.update(image, self.intrinsics, stamp)
@@ -229,7 +239,24 @@ class GraspPerception:
         return self.model.detect(image, self.intrinsics, stamp, min_quality=self.model.min_quality)
 
     def update_hand(self, image: np.ndarray, stamp: float, cMh_predicted: pin.SE3) -> Detection:
-        """cMh of the hand target, searched in a window around where the believed kinematics put it."""
+        """cMh of the hand target, searched in a window around where the believed kinematics put it,
+        corrected by their error at the last sighting (`_hMh_seen`). The prediction picks among the
+        poses the image allows (IPPE's two mirror solutions, a quad of blobs with a dark spot of the
+        object's texture under the hand): the believed one alone, ≈ 7 cm off under Fig. 8's bias,
+        lay nearly halfway between two of them at (0.36, 0), the box turned 60°, right hand, and the
+        target's depth flipped by 2.5 cm every few frames, the PBVS stuck 12 mm off for 30 s."""
+        predicted = cMh_predicted if self._hMh_seen is None else cMh_predicted * self._hMh_seen
+        det = self._find_hand(image, stamp, predicted)
+        self._hMh_seen = None
+        if det.found:  # an error no calibration has (a look-alike elsewhere in the image) is not carried on
+            error = cMh_predicted.actInv(det.cMo)
+            if (float(np.linalg.norm(error.translation)) <= HAND_PRIOR_MAX_M
+                    and math.degrees(float(np.linalg.norm(pin.log3(error.rotation)))) <= HAND_PRIOR_MAX_DEG):
+                self._hMh_seen = error
+        return det
+
+    def _find_hand(self, image: np.ndarray, stamp: float, cMh_predicted: pin.SE3) -> Detection:
+        """The hand target searched in the window about cMh_predicted (its prior), else in the whole image."""
         tracker = self.hand
         tracker.set_prior(cMh_predicted)
         if cMh_predicted.translation[2] <= MIN_GAZE_DEPTH:
@@ -260,6 +287,7 @@ class GraspPerception:
         self.model.reset()
         self.model.hidden_above = None
         self.hand.reset()
+        self._hMh_seen = None
 
 
 def look_at_command(kin: Kinematics, point_c: np.ndarray, gain: Gain | None = None,
