@@ -10,13 +10,15 @@ import pytest
 
 from tests.app.naoqi.conftest import ROOT, SimServer, python_env
 
-RATE = 2.0
-"""naoqi-sim's pace (× real time): the default level takes ~20 s of robot time, ~10 s here. The
+RATE = 1.0
+"""naoqi-sim's pace (× real time): the default level takes ~20 s of robot time, ~20 s here. The
 controller keeps wall-clock time against it, so on a loaded machine it sees fewer frames per
-robot second and needs more robot time: --max-time leaves room for that."""
+robot second and needs more robot time: --max-time leaves room for that. At 2× real time the
+run failed twice in the clean-clone suite at a08e455 (124-142 s in the suite, ~10 s
+alone): the simulation and the controller at twice the pace beside three busy workers."""
 
 
-@pytest.mark.long(33)
+@pytest.mark.long(40)
 def test_the_default_level_is_solved_through_the_bridge_with_the_paper_bias():
     server = SimServer("--preset", "maze", "--rate", str(RATE))
     try:
@@ -26,7 +28,7 @@ def test_the_default_level_is_solved_through_the_bridge_with_the_paper_bias():
     finally:
         server.stop()
     assert server.proc.returncode == 0, server.err[-2000:]  # naoqi-sim stops cleanly on SIGTERM
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 0, (result.stderr[-2000:], result.stdout[-2000:])  # the run's JSON says why
     out = json.loads(result.stdout)
     assert out["solved"] and out["phase"] == "done" and out["failure"] is None
     assert out["robot"] == server.url
