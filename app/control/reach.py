@@ -217,17 +217,28 @@ def best_turn(ik: ArmIK, wMh: pin.SE3, spec: ObjectSpec, tMo: pin.SE3, grasp: Le
     largest margin for the object at tMo (`candidate_margin`), None when none is reached — a turn
     off the object's symmetries only when none of those reaches it with `SQUARE_MARGIN`, and never
     with `off_square` False (the sequence's second look, `GraspSequence._aim`)."""
-    best = None
+    found = _best_turn(spec, lambda turn: candidate_margin(ik, wMh, tMo, turned(grasp, turn).oMh, lift_m=lift_m),
+                       off_square=off_square)
+    if found is None:
+        return None
+    turn, margin = found
+    return GraspChoice(hand=ik.side, grasp=turned(grasp, turn), turn=turn, margin_rad=margin)
+
+
+def _best_turn(spec: ObjectSpec, margin_of, *, off_square: bool = True) -> tuple[float, float] | None:
+    """(turn, margin) of the largest margin among `grasp_turns` (margin_of(turn): rad, or None when
+    not reached), the symmetries first and the turns off square only when none of those has
+    `SQUARE_MARGIN` (and `off_square`); None when none is reached. The first of equal margins wins."""
     turns = grasp_turns(spec)
     square = [t for t in turns if _is_symmetry(spec, t)]
+    best: tuple[float, float] | None = None
     for group in (square, [t for t in turns if not _is_symmetry(spec, t)] if off_square else []):
-        if best is not None and best.margin_rad >= SQUARE_MARGIN:
+        if best is not None and best[1] >= SQUARE_MARGIN:
             break
         for turn in group:
-            g = turned(grasp, turn)
-            margin = candidate_margin(ik, wMh, tMo, g.oMh, lift_m=lift_m)
-            if margin is not None and (best is None or margin > best.margin_rad):
-                best = GraspChoice(hand=ik.side, grasp=g, turn=turn, margin_rad=margin)
+            margin = margin_of(turn)
+            if margin is not None and (best is None or margin > best[1]):
+                best = (turn, margin)
     return best
 
 
@@ -378,20 +389,15 @@ def reach_map(spec: ObjectSpec, hand: Side, belief: Belief, *, xs, ys, yaws, tab
                 for iw, yaw in enumerate(yaws):
                     tMo = aimed_tMo(spec, Place((float(x), float(y)), float(yaw)), table_z)
                     heading = 0.0 if spec.shape == "cylinder" else float(yaw)
-                    best = math.nan  # as `best_turn` chooses: off square only where square has too little margin
-                    for square in (True, False):
-                        if best >= SQUARE_MARGIN:
-                            break
-                        for turn in grasp_turns(spec):
-                            if _is_symmetry(spec, turn) != square:
-                                continue
-                            key = round((heading + turn) % (2 * math.pi), 6)
-                            if key not in solved:
-                                solved[key] = candidate_margin(ik, belief.wMh[hand], tMo, turned(learned, turn).oMh,
-                                                               lift_m=lift_m)
-                            m = solved[key]
-                            if m is not None and not m <= best:
-                                best = m
-                    if not best <= out[iw, ix, iy]:
-                        out[iw, ix, iy] = best
+
+                    def margin_of(turn: float) -> float | None:
+                        key = round((heading + turn) % (2 * math.pi), 6)
+                        if key not in solved:
+                            solved[key] = candidate_margin(ik, belief.wMh[hand], tMo, turned(learned, turn).oMh,
+                                                           lift_m=lift_m)
+                        return solved[key]
+
+                    found = _best_turn(spec, margin_of)  # as `best_turn` chooses
+                    if found is not None and not found[1] <= out[iw, ix, iy]:
+                        out[iw, ix, iy] = found[1]
     return ReachMap(object=spec.name, hand=hand, table_z=table_z, xs=xs, ys=ys, yaws=yaws, margin_rad=out)
