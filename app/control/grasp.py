@@ -195,11 +195,13 @@ class GraspConfig:
 # --- perception ---------------------------------------------------------------------------------------
 def object_tracker(spec: ObjectSpec) -> ModelTracker:
     """The model-based tracker of an object, from its record: a box's six face textures or a
-    cylinder's label, on the model its tracker believes (`ObjectSpec.vision_model`)."""
+    cylinder's label and lid colour, on the model its tracker believes (`ObjectSpec.vision_model`)."""
     if spec.shape == "box":
         tex = {f: cv2.imread(str(spec.textures[f])) for f in BOX_FACES}
         return ModelTracker.box(tex, spec.vision_model())
-    return ModelTracker.can(cv2.imread(str(spec.textures["label"])), spec.vision_model())
+    r, g, b, _ = spec.lid_rgba
+    return ModelTracker.can(cv2.imread(str(spec.textures["label"])), spec.vision_model(),
+                            lid_bgr=(255.0 * b, 255.0 * g, 255.0 * r))
 
 
 class GraspPerception:

@@ -20,7 +20,13 @@ Quality = inlier fraction × min(1, inliers / (2·min_inliers)); the track is lo
 `min_quality` or with fewer than `min_inliers` inliers.
 
 For the can the rotation about its axis is defined by the label here but not needed downstream:
-`axis_c(cMo)` gives the axis (a point and a direction in c).
+`axis_c(cMo)` gives the axis (a point and a direction in c). Looked at from high above (its axis
+within ≈ 22° of the ray), the can shows its label only at grazing angles, too squeezed for SIFT:
+there a can built with its lid's colour (`ModelTracker.can(..., lid_bgr=…)`) is detected by its
+lid — the lid's image ellipse gives the axis (`servo.vision.circle`: two mirror solutions, each
+tried), the label's correlation along the angle about it gives the rotation, and the tracking step
+verifies — and the template keeps the label's grazing pixels (`STEEP_COS`) when too few are seen
+otherwise.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import pinocchio as pin
 
 from servo.camera import CameraIntrinsics
 from servo.errors import ServoError
+from servo.vision.circle import circle_poses, disc_ellipses
 from servo.vision.detection import Detection, check_image, check_intrinsics
 from servo.vision.matching import RNG_SEED, ratio_matches
 from servo.vision.pose import project, solve_pnp_ransac
@@ -40,6 +47,14 @@ from servo.vision.targets import BOX_FACES, BoxModel, CanModel
 from servo.vision.template import follow_corners
 
 _SIMULATED_TILTS = ((1.0, 1.0), (0.6, 1.0), (0.4, 1.0), (1.0, 0.6))
+GRAZING_COS = 0.35
+"""The label's pixels seen at a smaller cosine between the ray and the side's normal are left out of
+the template: near the silhouette its texture is too squeezed to track."""
+STEEP_COS = 0.1
+"""… unless fewer than `STEEP_MIN_PX` pixels pass (the can looked at from high above, its axis within
+≈ 22° of the ray, as from the eye over the can at x = 0.30 m): then down to this cosine. There the
+track from the right pose holds to 1-3 mm at 0.1 (measured on the eye's images), none at 0.35."""
+STEEP_MIN_PX = 400
 _LK = dict(winSize=(11, 11), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
 
 
@@ -97,12 +112,15 @@ class ModelTracker:
     view_keypoints: also take reference keypoints from views of the model ray-cast from 36
         viewpoints on the upper half-sphere about z_o at 0.35 m (seen as at 320×240): they hold
         the corner-on and curved appearances the flat textures miss (≈ 0.5 s at construction).
+    lid_bgr: a cylinder's top lid's colour (BGR, 0-255), a plain disc: where the keypoints find no
+        pose, the lid's ellipse does (the module docstring); None: keypoints only.
     """
 
     def __init__(self, surfaces: list[_Surface], extent_o: np.ndarray, *, min_inliers: int = 10,
                  min_quality: float = 0.3, min_detect_quality: float = 0.6, n_track: int = 80,
-                 view_keypoints: bool = True) -> None:
+                 view_keypoints: bool = True, lid_bgr: tuple[float, float, float] | None = None) -> None:
         self.surfaces = surfaces
+        self.lid_bgr = lid_bgr
         self.extent_o = np.asarray(extent_o, float)
         self.min_inliers = min_inliers
         self.min_quality = min_quality
@@ -157,7 +175,8 @@ class ModelTracker:
 
     @classmethod
     def can(cls, label: np.ndarray, model: CanModel = CanModel(), **kw) -> ModelTracker:
-        """A can tracker from its unwrapped label (H, W, 3) BGR, wrapped as in `CanModel`."""
+        """A can tracker from its unwrapped label (H, W, 3) BGR, wrapped as in `CanModel` (`lid_bgr`:
+        its lid's colour, to detect it from high above)."""
         surfaces = [_Surface(_pyramid(check_image(label)[0]), radius=model.radius, height=model.height)]
         r, h = model.radius, model.height / 2
         ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
@@ -197,17 +216,71 @@ class ModelTracker:
         `min_detect_quality`; a caller that confirms detections itself, e.g. over several frames, may
         accept down to `min_quality`'s tracking bar, as for an object partly hidden)."""
         check_intrinsics(intrinsics)
-        gray, _ = check_image(image, intrinsics)
+        gray, bgr = check_image(image, intrinsics)
+        bar = self.min_detect_quality if min_quality is None else min_quality
         self.reset()
         cMo = self._detect_pose(gray, intrinsics)
-        if cMo is None:
-            return Detection.not_found(stamp=stamp)
+        det = None if cMo is None else self._verify(gray, intrinsics, stamp, cMo, bar)
+        if det is None and self.lid_bgr is not None and bgr is not None:
+            for cMo in self._lid_poses(bgr, gray, intrinsics):
+                det = self._verify(gray, intrinsics, stamp, cMo, bar)
+                if det is not None:
+                    break
+        return Detection.not_found(stamp=stamp) if det is None else det
+
+    def _verify(self, gray: np.ndarray, intrinsics: CameraIntrinsics, stamp: float, cMo: pin.SE3,
+                bar: float) -> Detection | None:
+        """One tracking step from cMo: its detection if its quality reaches `bar`, else None (no track)."""
         self._cMo = cMo
         det = self._track(gray, intrinsics, stamp, "detected")
-        if det is None or det.quality < (self.min_detect_quality if min_quality is None else min_quality):
+        if det is None or det.quality < bar:
             self.reset()
-            return Detection.not_found(stamp=stamp)
+            return None
         return det
+
+    def _lid_poses(self, bgr: np.ndarray, gray: np.ndarray, intrinsics: CameraIntrinsics) -> list[pin.SE3]:
+        """Candidate cMo of a cylinder from its lid's image ellipses (`disc_ellipses`), best first:
+        each of the two circles an ellipse is the image of (`circle_poses`; the lid's centre, the
+        axis its normal, o's centre half the height below), turned about the axis to where the
+        label's texture correlates best with the image (`_label_turn`)."""
+        s = self.surfaces[0]
+        scored = []
+        for ellipse in disc_ellipses(bgr, self.lid_bgr):
+            for centre, n in circle_poses(ellipse, s.radius, intrinsics):
+                x = np.cross([0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0], n)
+                x /= np.linalg.norm(x)
+                cMo = pin.SE3(np.column_stack([x, np.cross(n, x), n]), centre - n * s.height / 2)
+                if not 0.05 < cMo.translation[2] < 5.0:
+                    continue
+                turn = self._label_turn(gray, cMo, intrinsics)
+                if turn is not None:
+                    scored.append((turn[1], cMo * pin.SE3(pin.utils.rotate("z", turn[0]), np.zeros(3))))
+        return [cMo for _, cMo in sorted(scored, key=lambda sc: -sc[0])]
+
+    def _label_turn(self, gray: np.ndarray, cMo: pin.SE3, intrinsics: CameraIntrinsics) -> tuple[float, float] | None:
+        """(angle (rad) about o's z, its correlation) turning the cylinder at cMo to where its label
+        best matches the image: the image's pixels on the side at that pose, against the label
+        sampled at their (θ + δ, z) for every other column δ of the texture (normalised correlation)."""
+        out = self._template(gray, cMo, intrinsics, normalise=False)
+        if out is None:
+            return None
+        _, mask, Xfull = out
+        seen = mask > 0
+        X, g = Xfull[seen], gray[seen].astype(np.float32)
+        tex = self.surfaces[0].pyramid[0]
+        rows, cols = tex.shape
+        shifts = np.arange(0, cols, 2)
+        col = np.mod(np.arctan2(X[:, 1], X[:, 0]), 2 * np.pi) / (2 * np.pi) * cols - 0.5
+        mx = np.mod(col[None, :] + shifts[:, None], cols).astype(np.float32)
+        my = np.broadcast_to(((self.surfaces[0].height / 2 - X[:, 2]) / self.surfaces[0].height * rows - 0.5
+                              ).astype(np.float32)[None, :], mx.shape).copy()
+        S = cv2.remap(tex, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP).astype(np.float32)
+        gc = (g - g.mean()) / (g.std() + 1e-6)
+        S = (S - S.mean(axis=1, keepdims=True)) / (S.std(axis=1, keepdims=True) + 1e-6)
+        ncc = S @ gc / len(g)
+        k = int(np.argmax(ncc))
+        # the pixel seen at angle θ shows the label's column of θ + δ: o turned by −δ about z
+        return -2 * np.pi * shifts[k] / cols, float(ncc[k])
 
     def _view_keypoints(self, ref_sift) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Keypoints (model points, descriptors) of the model ray-cast from viewpoints around it."""
@@ -318,7 +391,8 @@ class ModelTracker:
                 xo, yo = qo[0] + t * do[..., 0], qo[1] + t * do[..., 1]
                 # avoid grazing angles near the silhouette (texture too distorted to track)
                 cosang = -(xo * do[..., 0] + yo * do[..., 1]) / (s.radius * np.linalg.norm(do, axis=-1))
-                ok &= cosang > 0.35
+                seen = ok & (cosang > GRAZING_COS)
+                ok = seen if np.count_nonzero(seen) >= STEEP_MIN_PX else ok & (cosang > STEEP_COS)
                 theta = np.mod(np.arctan2(yo, xo), 2 * np.pi)
                 mx = (theta / (2 * np.pi) * tw - 0.5) / lk
                 my = ((s.height / 2 - zo) / s.height * th - 0.5) / lk

@@ -175,3 +175,21 @@ def test_teaching_the_can_with_the_arm_limp_gives_the_shipped_grasp_and_the_true
     e = true_oMh.inverse() * taught.oMh
     tilt = np.degrees(np.arccos(np.clip(true_oMh.rotation[:, 2] @ taught.oMh.rotation[:, 2], -1, 1)))
     assert np.linalg.norm(e.translation) < 3e-3 and tilt < 1.0, (e, tilt)
+
+
+@pytest.mark.long(30)
+def test_the_can_near_romeo_seen_from_high_above_is_detected_by_its_lid_grasped_and_raised():
+    """The can at (0.30, 0): the eye, turned down as far as it goes, sees its axis within 21° of the
+    ray, its label only at grazing angles, and its keypoints give no pose (the init phase ran out at
+    30 s before). Its lid's ellipse gives it (`ModelTracker.can(..., lid_bgr=…)`): grasped and raised
+    with the left hand (truth), the lift's check agreeing — the run is stopped there."""
+    from app.control.grasp_run import GraspRunConfig, run_grasp
+
+    def on_frame(loop, result, robot):
+        return result.snapshot.lift.verdict == "held"
+
+    r = run_grasp(GraspRunConfig(task="can", object_xy=(0.30, 0.0), hand="left", bias="paper", max_time_s=40),
+                  on_frame=on_frame)
+    assert r.lift_check == "held" and r.attempts == 1, r
+    assert r.truth.grasped and r.truth.raised, r
+    assert r.phase_times_s["init"] < 2.0, r.phase_times_s

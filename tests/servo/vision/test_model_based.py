@@ -128,3 +128,43 @@ def test_a_box_held_from_the_top_is_tracked_from_a_known_pose_with_its_covered_h
     finally:
         tracker.hidden_above = None
         tracker.reset()
+
+
+STEEP_VIEWS = [(0.36, 70, 0.3), (0.34, 72, 2.2), (0.40, 74, 4.0), (0.32, 71, 5.4)]  # axis 16-20° from the ray
+
+
+def _on_the_table(items, rng: np.random.Generator) -> np.ndarray:
+    """A view of `items` on a plain brown table (the simulation's), with the sensor's noise."""
+    table = np.empty((2 * EYE.height, 2 * EYE.width, 3), np.uint8)
+    table[:] = (89, 118, 147)
+    from servo.vision.render import render
+
+    return render(EYE, items, background=table, noise_std=2.0, blur_sigma_px=0.5, rng=rng)
+
+
+def test_a_can_seen_from_high_above_is_detected_by_its_lid_where_its_label_is_too_squeezed():
+    """Looked at from 70-74° above the table, the label shows only at grazing angles: SIFT finds no
+    pose on it (the tracker without the lid's colour detects none of the views). With the lid's
+    colour the lid's ellipse gives the axis, the label's correlation the turn about it, and the
+    tracking step verifies, on every view: within 6 mm, the axis within 2° (the lid alone is within
+    0.5 mm, but the label's squeezed texture holds the pose weakly along the axis: 2-5 mm there),
+    then tracked within 4 mm (1.5-2.8 mm)."""
+    lab = texture("can_label.png")
+    cyl = TexturedCylinder(lab, CanModel().radius, CanModel().height)
+    plain = ModelTracker.can(lab)
+    lidded = ModelTracker.can(lab, lid_bgr=cyl.cap_bgr)
+    rng = np.random.default_rng(29)
+    plain_found = 0
+    for view in STEEP_VIEWS:
+        cMo = object_view(*view) * pin.SE3(pin.utils.rotate("z", rng.uniform(0, 2 * np.pi)), np.zeros(3))
+        image = _on_the_table([(cMo, cyl)], rng)
+        plain.reset()
+        plain_found += plain.update(image, EYE).found
+        lidded.reset()
+        for status in ("detected", "tracked"):
+            det = lidded.update(image, EYE)
+            assert det.found and det.status == status, (view, status)
+            dt, _ = pose_error(det.cMo, cMo)
+            axis = np.degrees(np.arccos(np.clip(axis_c(det.cMo)[1] @ axis_c(cMo)[1], -1, 1)))
+            assert dt < (0.006 if status == "detected" else 0.004) and axis < 2.0, (view, status, dt, axis)
+    assert plain_found == 0
