@@ -131,6 +131,15 @@ MOVED_AGREE_M = 0.01
 moved under the closing hand; the held pose is dropped for the new one and tracking resumes."""
 MOVED_DETECTIONS = 2
 """Consecutive fresh detections that must agree the object moved."""
+MOVED_TILT_DEG = 10.0
+"""A fresh detection whose z_o (the object's up) is tilted more than this from the held pose's (deg),
+or whose centre is off the held one by more than `MOVED_HEIGHT_M` along it, is no move of the object
+standing on the table (slid, turned about the vertical) but a wrong pose of the object half covered
+by the hand, and is not counted: two such in a row agreed once (the box at (0.42, 0.10), turned 60°,
+left hand, --bias fig8: converged to 4 mm / 3.1°, then "moved" to a pose turned 54°, z_o tilted 26°,
+and the PBVS ran out)."""
+MOVED_HEIGHT_M = 0.015
+"""… (m)."""
 HIDDEN_BY_HAND_M = 0.25
 """In the grasp phase, an object no longer tracked while the hand target is seen within this distance
 of its last pose is taken as hidden by the hand (it stays where it was), not lost (m)."""
@@ -1072,9 +1081,14 @@ class GraspSequence:
         """Whether a fresh detection cMo, with the ones before it in a row, says that the object held
         in c has moved: each off the held pose by more than `MOVED_M` or `MOVED_DEG` (a cylinder's
         axis: its turn about it is no move), `MOVED_DETECTIONS` of them within `MOVED_AGREE_M` of each
-        other. A detection that agrees with the held pose clears the count."""
+        other, each still standing on the table where the held pose stands (`MOVED_TILT_DEG`,
+        `MOVED_HEIGHT_M`; one that does not is left out). A detection that agrees with the held pose
+        clears the count."""
         held = self._track.cMo_hidden
         d = held.actInv(cMo)
+        tilt = math.degrees(math.acos(float(np.clip(held.rotation[:, 2] @ cMo.rotation[:, 2], -1.0, 1.0))))
+        if tilt > MOVED_TILT_DEG or abs(float(d.translation[2])) > MOVED_HEIGHT_M:
+            return False  # not the object standing on the table (`MOVED_TILT_DEG`): not counted either way
         if self.spec.shape == "cylinder":
             angle = math.acos(float(np.clip(held.rotation[:, 2] @ cMo.rotation[:, 2], -1.0, 1.0)))
         else:

@@ -52,3 +52,29 @@ def test_a_box_moved_3cm_and_20deg_while_the_hand_closes_in_is_followed_and_gras
     assert np.linalg.norm(shift) > 0.8 * MOVE_M and turn > 15.0, (shift, turn)  # it was grasped where it was moved to
     # the hand closed on the box where it now is (truth at closing: tMo there), 3 cm from where it was
     assert r.closing.truth_grasp_error_mm < 1000 * TOP_OFFSET and r.closing.truth_grasp_error_deg < MAX_PALM_ANGLE, r
+
+
+def test_only_a_pose_still_standing_on_the_table_counts_as_the_object_moved():
+    """While the hand closes in, fresh detections of the half-covered object can agree on a wrong
+    pose (the box at (0.42, 0.10), turned 60°, left hand, --bias fig8: twice turned 54°, its up axis
+    tilted 26°, "moved", and the PBVS chased it to the end of the phase). A person moving the object
+    slides it and turns it about the vertical: a fresh pose whose z_o is tilted past `MOVED_TILT_DEG`,
+    or that stands higher or lower than the held one by `MOVED_HEIGHT_M`, is not counted; the same
+    slide (3 cm, turned 20°) standing on the table is, at the second detection."""
+    from types import SimpleNamespace
+
+    from app.control.grasp import MOVED_HEIGHT_M, MOVED_TILT_DEG, GraspSequence, _Track
+    from app.objects import object_spec
+
+    held = pin.SE3(pin.rpy.rpyToMatrix(2.2, 0.1, 0.4), np.array([0.05, 0.08, 0.42]))  # the box seen from above
+    seq = SimpleNamespace(spec=object_spec("box"), _track=_Track(held_in_c=True, cMo_hidden=held))
+
+    def moved(oMo: pin.SE3) -> bool:
+        return GraspSequence._moved(seq, held * oMo)
+
+    slid = pin.SE3(pin.utils.rotate("z", MOVE_RAD), np.array([MOVE_M, 0.0, 0.0]))
+    tilted = slid * pin.SE3(pin.utils.rotate("x", math.radians(MOVED_TILT_DEG + 5.0)), np.zeros(3))
+    raised = pin.SE3(slid.rotation, slid.translation + [0.0, 0.0, MOVED_HEIGHT_M + 0.005])
+    for wrong in (tilted, raised):
+        assert not moved(wrong) and not moved(wrong) and not seq._track.moved_cMo
+    assert not moved(slid) and moved(slid)  # the slide: counted, and agreed at the second
