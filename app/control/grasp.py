@@ -112,6 +112,23 @@ APPROACH_TOLERANCE_RAD = 0.02
 """The open-loop approach ends when every arm joint is within this of the IK's posture (rad) …"""
 APPROACH_NEARER_RAD = 0.002
 """… or has come no nearer by this (rad) for 10 frames."""
+APPROACH_REACH_M = 0.01
+"""The open-loop approach goes in joint space to the IK's posture when that puts the hand within
+this of the approach's aim (m) …: the aim is `APPROACH_ABOVE` over the grasp and the closed loop does
+the rest. The reach's own bar (`app.control.reach.REACH_TOLERANCE_M`, 2 mm) is for a map of where a
+grasp is reached; held to it here, an IK posture 3.5 mm off the aim with every joint inside its
+margin (the can at (0.42, 0.10), left hand, --bias paper) was refused for the straight line in t,
+whose resolved rates drive the joints that cannot follow to their limits."""
+APPROACH_REACH_DEG = 5.0
+"""… and its orientation within this (deg)."""
+APPROACH_PULL_M = 0.01
+"""An approach aim out of the believed reach is pulled toward the torso's axis in steps of this (m)
+(`GraspSequence._short_of`) …"""
+APPROACH_PULL_MAX_M = 0.10
+"""… up to this (m): past the eye's error a bias can make (Fig. 8's: 5-7 cm) …"""
+APPROACH_PULL_MARGIN = 0.1
+"""… until the IK reaches it with every arm joint this far inside its limits (rad): clear of the
+joint-limit avoidance's band of the shortest joint (WristYaw's, ρ = 0.1 of 0.87 rad)."""
 APPROACH_REAIM_M = 0.01
 """The approach's posture is solved again when the object, seen elsewhere, moves its target this much (m) …"""
 APPROACH_REAIM_DEG = 5.0
@@ -725,27 +742,52 @@ class GraspSequence:
         `LIMIT_MARGIN` inside its limits, solved from each of `seeds` in turn (an arm posture; None:
         the grasp preset's start posture; a pose tMh: the posture solved for it from the start, as
         `app.control.reach.candidate_margin` seeds the approach with the grasp's): the first that
-        reaches it (`REACH_TOLERANCE_M` / `_DEG`), else the one nearest. Where the IK reaches the aim,
+        reaches it (`APPROACH_REACH_M` / `_DEG`), else the one nearest. Where the IK reaches the aim,
         the approach goes there in joint space: a resolved-rate move to it ended with the elbow
         straight at its limit, a singular arm whose PBVS then asked ±1000 rad/s of the elbow and the
         wrist and never moved the hand (the box at (0.42, 0.10), turned 60°, --bias paper). Where it
         does not (a biased eye sees the object farther than it stands), the nearest posture of a
         stalled solve is no edge of the reach but a local minimum (18 cm / 44° off, the right arm's,
         the box at (0.42, -0.10), turned 15°: the joint-space move there swept the hand through the
-        box), and the approach is the straight line in t."""
-        from app.control.reach import REACH_TOLERANCE_DEG, REACH_TOLERANCE_M
-
+        box). There the approach ends short of the aim, pulled toward the torso until the arm
+        reaches it with margin (`_short_of`), and the second result says it reaches that: the biased
+        eye's aim just past the reach (the box at (0.42, −0.10), turned 30°, right hand, --bias
+        paper: seen 3.3 cm farther and 2 cm lower than it stands, the IK 7 cm off from every seed,
+        while the true approach reaches with 0.43 rad of margin; 2 cm nearer the torso it reaches
+        with 0.20 rad) is approached to there, and the closed loop does the rest; the straight line
+        in t had ended with RElbowYaw and RWristYaw at their limits. Only where no pull up to
+        `APPROACH_PULL_MAX_M` reaches is the approach the straight line in t (False)."""
         ik = self.believed.ik
         best, best_err = None, math.inf
         for seed in seeds:
             if isinstance(seed, pin.SE3):
                 seed = ik.solve(seed * self.believed.wMh.inverse() * ik.wMg)[0]
             q, err_t, err_r = ik.solve(tMh_d * self.believed.wMh.inverse() * ik.wMg, seed)
-            if err_t <= REACH_TOLERANCE_M and err_r <= math.radians(REACH_TOLERANCE_DEG):
+            if err_t <= APPROACH_REACH_M and err_r <= math.radians(APPROACH_REACH_DEG):
                 return q, True
             if err_t + 0.1 * err_r < best_err:  # m, and rad weighed as 10 cm each (`ArmIK.solve`'s stall test)
                 best, best_err = q, err_t + 0.1 * err_r
-        return best, False
+        short = self._short_of(tMh_d, seeds[0] if isinstance(seeds[0], np.ndarray) else None)
+        return (best, False) if short is None else (short, True)
+
+    def _short_of(self, tMh_d: pin.SE3, q_now: np.ndarray | None) -> np.ndarray | None:
+        """The posture (7,) putting the hand target short of tMh_d, an aim out of the believed reach:
+        tMh_d pulled horizontally toward the torso's axis by the least multiple of `APPROACH_PULL_M`
+        (up to `APPROACH_PULL_MAX_M`) whose IK reaches it (`APPROACH_REACH_M` / `_DEG`) with every
+        arm joint `APPROACH_PULL_MARGIN` inside its limits, seeded by q_now; None if none does."""
+        ik, wMg = self.believed.ik, self.believed.wMh.inverse() * self.believed.ik.wMg
+        out = np.array([tMh_d.translation[0], tMh_d.translation[1], 0.0])
+        norm = float(np.linalg.norm(out))
+        if norm < 1e-6:
+            return None
+        out /= norm
+        for k in range(1, round(APPROACH_PULL_MAX_M / APPROACH_PULL_M) + 1):
+            aim = pin.SE3(tMh_d.rotation, tMh_d.translation - k * APPROACH_PULL_M * out)
+            q, err_t, err_r = ik.solve(aim * wMg, q_now)
+            if (err_t <= APPROACH_REACH_M and err_r <= math.radians(APPROACH_REACH_DEG)
+                    and ik.margin(q) >= APPROACH_PULL_MARGIN):
+                return q
+        return None
 
     def _approach_tMo(self, tMo: pin.SE3) -> pin.SE3:
         """The object's frame the open-loop approach aims the learned grasp at: the tracked tMo; for a

@@ -8,8 +8,10 @@ phase and never moved the hand (the grasp phase's 30 s ran out, 2 mm of hand pat
 goes in joint space to the IK's posture (`GraspSequence._approach_posture`), and the PBVS grasps the
 box from there — judged in the simulator's truth (the hand holds it; the true joints). Where the IK
 does not reach the aim (the right arm's, the box at (0.42, -0.10), turned 15°: stalled 18 cm off in a
-local minimum, toward which a joint-space move swept the hand through the box), the approach is the
-straight line in t, which grasps it there.
+local minimum, toward which a joint-space move swept the hand through the box), the aim is pulled
+toward the torso until the arm reaches it with 0.1 rad of margin (`GraspSequence._short_of`) and the
+approach goes there in joint space; the straight line in t it took before ended with RElbowYaw
+0.03 rad from its limit (now ≥ 0.17), and the PBVS grasps it from there.
 """
 
 from __future__ import annotations
@@ -39,8 +41,10 @@ def test_a_box_seen_at_the_edge_of_reach_is_approached_and_grasped(xy, yaw, hand
                                  max_time_s=40), on_frame=on_frame)
     assert r.truth.grasped, r  # the hand holds the box (truth)
     assert r.closing.time_to_grasp_s is not None and r.closing.time_to_grasp_s < 25.0, r
-    if hand == "left":  # at the IK's posture, the true arm stayed clear of its limits (it was 0.014 rad)
-        assert margins["approach"] > LIMIT_MARGIN and margins["grasp"] > LIMIT_MARGIN / 2, margins
+    # at the IK's posture, the true arm stayed clear of its limits (it was 0.014 rad, left; 0.03, right)
+    assert margins["approach"] > LIMIT_MARGIN, margins
+    if hand == "left":
+        assert margins["grasp"] > LIMIT_MARGIN / 2, margins
 
 
 def test_the_can_hidden_by_the_right_forearm_in_the_approach_is_still_grasped():
