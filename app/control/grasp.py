@@ -17,7 +17,9 @@ between sequences is what happens after the lift (`after_lift_*`: hand it to a p
               the learned grasp turned by the object's symmetry of the largest joint-limit margin
               there (`app.control.reach.best_turn`); a straight line in joint space to the posture
               the believed model's IK gives for tMh* (`_approach_posture`), solved again when the
-              object is seen moved, or, where the IK does not reach tMh*, a straight line in t; an
+              object is seen moved; where the IK does not reach tMh* (a biased eye's aim past the
+              reach), to the posture of tMh* pulled toward the torso until the IK reaches it with
+              margin (`_short_of`), and only where none does, a straight line in t; an
               object hidden by the hand coming over it or by the forearm before the eye
               (`BelievedArm.hides`) is taken where it was last seen, the gaze halted
     grasp     (`GraspConfig.scheme` "open-loop": the grasp pose computed once from vision, the arm

@@ -25,8 +25,8 @@ within ≈ 22° of the ray), the can shows its label only at grazing angles, too
 there a can built with its lid's colour (`ModelTracker.can(..., lid_bgr=…)`) is detected by its
 lid — the lid's image ellipse gives the axis (`servo.vision.circle`: two mirror solutions, each
 tried), the label's correlation along the angle about it gives the rotation, and the tracking step
-verifies — and the template keeps the label's grazing pixels (`STEEP_COS`) when too few are seen
-otherwise.
+verifies — and the template keeps the label's grazing pixels (`STEEP_COS`) when too few of its
+pixels are seen otherwise.
 """
 
 from __future__ import annotations
@@ -51,10 +51,13 @@ GRAZING_COS = 0.35
 """The label's pixels seen at a smaller cosine between the ray and the side's normal are left out of
 the template: near the silhouette its texture is too squeezed to track."""
 STEEP_COS = 0.1
-"""… unless fewer than `STEEP_MIN_PX` pixels pass (the can looked at from high above, its axis within
-≈ 22° of the ray, as from the eye over the can at x = 0.30 m): then down to this cosine. There the
-track from the right pose holds to 1-3 mm at 0.1 (measured on the eye's images), none at 0.35."""
-STEEP_MIN_PX = 400
+"""… unless less than `STEEP_FRACTION` of the side's visible pixels pass (the can looked at from high
+above, its axis within ≈ 27° of the ray): then down to this cosine. Measured on the eye's images
+with the true pose: the can at x = 0.30 (axis 21° from the ray) 0 of 1299 pixels pass 0.35, and
+x = 0.33 (25°) 16 %, neither tracks at 0.35 and both at 0.1 (quality 0.96, 1.0); at x = 0.36 (29°)
+52 % pass, at its rest place (32°) 68 %, and both track at 0.35 as at 0.1. On rendered views 64°
+above the can (26° from its axis) 30-45 % pass and 0.35 loses the track (`test_model_based`)."""
+STEEP_FRACTION = 0.45
 _LK = dict(winSize=(11, 11), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
 
 
@@ -392,7 +395,8 @@ class ModelTracker:
                 # avoid grazing angles near the silhouette (texture too distorted to track)
                 cosang = -(xo * do[..., 0] + yo * do[..., 1]) / (s.radius * np.linalg.norm(do, axis=-1))
                 seen = ok & (cosang > GRAZING_COS)
-                ok = seen if np.count_nonzero(seen) >= STEEP_MIN_PX else ok & (cosang > STEEP_COS)
+                steep = np.count_nonzero(seen) < STEEP_FRACTION * np.count_nonzero(ok)
+                ok = ok & (cosang > STEEP_COS) if steep else seen
                 theta = np.mod(np.arctan2(yo, xo), 2 * np.pi)
                 mx = (theta / (2 * np.pi) * tw - 0.5) / lk
                 my = ((s.height / 2 - zo) / s.height * th - 0.5) / lk

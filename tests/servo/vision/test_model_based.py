@@ -168,3 +168,24 @@ def test_a_can_seen_from_high_above_is_detected_by_its_lid_where_its_label_is_to
             axis = np.degrees(np.arccos(np.clip(axis_c(det.cMo)[1] @ axis_c(cMo)[1], -1, 1)))
             assert dt < (0.006 if status == "detected" else 0.004) and axis < 2.0, (view, status, dt, axis)
     assert plain_found == 0
+
+
+@pytest.mark.parametrize("elevation", [58, 62, 64, 66, 68])
+def test_the_can_is_tracked_at_every_steepness_from_its_label_seen_flat_to_squeezed(elevation):
+    """From 58° to 68° above the table (the can's axis 32° to 22° from the ray) the template's pixels
+    change from the label's seen at cosines over 0.35 to those over 0.1 (`STEEP_FRACTION` of the side
+    passing 0.35): tracked from its true pose, three frames, within 2 mm on each of three views. At
+    64° 30-45 % of the side passes 0.35, and a template of those alone lost the track on every view."""
+    lab = texture("can_label.png")
+    cyl = TexturedCylinder(lab, CanModel().radius, CanModel().height)
+    tracker = ModelTracker.can(lab)
+    rng = np.random.default_rng(31)
+    for distance, azimuth in ((0.40, 0.5), (0.45, 2.5), (0.42, 4.4)):
+        cMo = object_view(distance, elevation, azimuth)
+        image = _on_the_table([(cMo, cyl)], rng)
+        tracker.track_from(cMo)
+        for k in range(3):
+            det = tracker.update(image, EYE)
+            assert det.found, (distance, azimuth, k)
+            assert pose_error(det.cMo, cMo)[0] < 0.002, (distance, azimuth, k, pose_error(det.cMo, cMo))
+    tracker.reset()
