@@ -58,6 +58,9 @@ x = 0.33 (25°) 16 %, neither tracks at 0.35 and both at 0.1 (quality 0.96, 1.0)
 52 % pass, at its rest place (32°) 68 %, and both track at 0.35 as at 0.1. On rendered views 64°
 above the can (26° from its axis) 30-45 % pass and 0.35 loses the track (`test_model_based`)."""
 STEEP_FRACTION = 0.45
+LABEL_TURN_MAX_PX = 4000
+"""The label's turn about the axis (`ModelTracker._label_turn`) is correlated over at most this many
+of the side's pixels (1300-2000 from the eye at 0.35-0.5 m)."""
 _LK = dict(winSize=(11, 11), maxLevel=2, criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
 
 
@@ -270,6 +273,9 @@ class ModelTracker:
         _, mask, Xfull = out
         seen = mask > 0
         X, g = Xfull[seen], gray[seen].astype(np.float32)
+        if len(g) > LABEL_TURN_MAX_PX:  # every k-th: the cost bounded, and cv2.remap's maps under 32767 wide
+            step = -(-len(g) // LABEL_TURN_MAX_PX)
+            X, g = X[::step], g[::step]
         tex = self.surfaces[0].pyramid[0]
         rows, cols = tex.shape
         shifts = np.arange(0, cols, 2)
