@@ -1130,13 +1130,10 @@ class GraspSequence:
         clears the count."""
         held = self._track.cMo_hidden
         d = held.actInv(cMo)
-        tilt = math.degrees(math.acos(float(np.clip(held.rotation[:, 2] @ cMo.rotation[:, 2], -1.0, 1.0))))
-        if tilt > MOVED_TILT_DEG or abs(float(d.translation[2])) > MOVED_HEIGHT_M:
+        tilt = math.acos(float(np.clip(held.rotation[:, 2] @ cMo.rotation[:, 2], -1.0, 1.0)))  # of z_o (rad)
+        if math.degrees(tilt) > MOVED_TILT_DEG or abs(float(d.translation[2])) > MOVED_HEIGHT_M:
             return False  # not the object standing on the table (`MOVED_TILT_DEG`): not counted either way
-        if self.spec.shape == "cylinder":
-            angle = math.acos(float(np.clip(held.rotation[:, 2] @ cMo.rotation[:, 2], -1.0, 1.0)))
-        else:
-            angle = float(np.linalg.norm(pin.log3(d.rotation)))
+        angle = tilt if self.spec.shape == "cylinder" else float(np.linalg.norm(pin.log3(d.rotation)))
         if float(np.linalg.norm(d.translation)) <= MOVED_M and math.degrees(angle) <= MOVED_DEG:
             self._track.moved_cMo = []
             return False

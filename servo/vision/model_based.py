@@ -87,6 +87,13 @@ def _pyramid(gray: np.ndarray, smallest: int = 24) -> tuple[np.ndarray, ...]:
     return tuple(levels)
 
 
+def _label_texel(s: _Surface, theta: np.ndarray, z: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The full-resolution texture pixel (col, row) a cylinder's label shows at angle θ ∈ [0, 2π)
+    about z_o and height z (m), for a texture of that (rows, cols) shape (inverse of `_uv_to_o`)."""
+    rows, cols = shape
+    return theta / (2 * np.pi) * cols - 0.5, (s.height / 2 - z) / s.height * rows - 0.5
+
+
 def _uv_to_o(s: _Surface, uv: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Model points (N, 3) of texture pixels uv (N, 2) of a texture of that (rows, cols) shape."""
     rows, cols = shape
@@ -276,13 +283,13 @@ class ModelTracker:
         if len(g) > LABEL_TURN_MAX_PX:  # every k-th: the cost bounded, and cv2.remap's maps under 32767 wide
             step = -(-len(g) // LABEL_TURN_MAX_PX)
             X, g = X[::step], g[::step]
-        tex = self.surfaces[0].pyramid[0]
-        rows, cols = tex.shape
+        s = self.surfaces[0]
+        tex = s.pyramid[0]
+        cols = tex.shape[1]
         shifts = np.arange(0, cols, 2)
-        col = np.mod(np.arctan2(X[:, 1], X[:, 0]), 2 * np.pi) / (2 * np.pi) * cols - 0.5
+        col, row = _label_texel(s, np.mod(np.arctan2(X[:, 1], X[:, 0]), 2 * np.pi), X[:, 2], tex.shape)
         mx = np.mod(col[None, :] + shifts[:, None], cols).astype(np.float32)
-        my = np.broadcast_to(((self.surfaces[0].height / 2 - X[:, 2]) / self.surfaces[0].height * rows - 0.5
-                              ).astype(np.float32)[None, :], mx.shape).copy()
+        my = np.broadcast_to(row.astype(np.float32)[None, :], mx.shape).copy()
         S = cv2.remap(tex, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP).astype(np.float32)
         gc = (g - g.mean()) / (g.std() + 1e-6)
         S = (S - S.mean(axis=1, keepdims=True)) / (S.std(axis=1, keepdims=True) + 1e-6)
@@ -403,9 +410,8 @@ class ModelTracker:
                 seen = ok & (cosang > GRAZING_COS)
                 steep = np.count_nonzero(seen) < STEEP_FRACTION * np.count_nonzero(ok)
                 ok = ok & (cosang > STEEP_COS) if steep else seen
-                theta = np.mod(np.arctan2(yo, xo), 2 * np.pi)
-                mx = (theta / (2 * np.pi) * tw - 0.5) / lk
-                my = ((s.height / 2 - zo) / s.height * th - 0.5) / lk
+                mx, my = _label_texel(s, np.mod(np.arctan2(yo, xo), 2 * np.pi), zo, (th, tw))
+                mx, my = mx / lk, my / lk
                 Xo = np.stack([xo, yo, zo], -1)
             mode = cv2.BORDER_WRAP if s.corners_o is None else cv2.BORDER_REPLICATE
             sample = cv2.remap(tex, mx.astype(np.float32), my.astype(np.float32), cv2.INTER_LINEAR, borderMode=mode)
